@@ -14,8 +14,9 @@ agent    id of the deciding agent (swarm id, tracker id)
 s        state
 pc       proximate cause (§6.1); ``-1`` when the environment gives none
 a        action (one row per action of A(s))
-p        preference p(s, a) in force after the step's update, or the action value
-         for the Monte Carlo methods
+p        preference p(s, a) in force when the decision was made (Table 1; the
+         preference methods' ``record_p="updated"`` records it after the step's
+         update instead), or the action value for the Monte Carlo methods
 q        state-action value estimate where the method has one, NaN otherwise
 r        reward received (0 on rejected rows)
 d        decision: 1 chosen, 0 rejected (or by reward, see ``decide_by_reward``)

@@ -13,11 +13,12 @@ import dataclasses
 from collections.abc import Hashable
 from typing import Any
 
-from learning.controller import Params, register
+from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
     PreferenceController,
+    PreferenceParams,
     RoughReference,
     check_attributes,
     check_reference,
@@ -28,7 +29,7 @@ __all__ = ["AC", "ACRC", "ACParams", "ACRCParams"]
 
 
 @dataclasses.dataclass(frozen=True)
-class ACParams(Params):
+class ACParams(PreferenceParams):
     """Hyperparameters of the actor-critic method (Alg. 4)."""
 
     beta: float = 0.1
@@ -37,6 +38,7 @@ class ACParams(Params):
     """Discount rate γ in [0, 1] (Eq. 27)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("gamma", self.gamma, open_low=False)
 
@@ -46,7 +48,7 @@ class AC(PreferenceController):
     """Actor-critic (Alg. 4).
 
     Knowledge: ``p`` (preferences), ``V`` (critic, mean immediate reward per state) and
-    ``count`` (Count(s)).  Ethogram: ``p`` the preferences after the step, ``q`` NaN (no
+    ``count`` (Count(s)).  Ethogram: ``p`` the preferences at decision time (``record_p``), ``q`` NaN (no
     action-value estimate), ``r_ref`` NaN (no reference reward).
     """
 
@@ -78,7 +80,7 @@ class AC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class ACRCParams(Params):
+class ACRCParams(PreferenceParams):
     """Hyperparameters of the rough coverage actor-critic method (Alg. 5)."""
 
     beta: float = 0.1
@@ -91,6 +93,7 @@ class ACRCParams(Params):
     """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("gamma", self.gamma, open_low=False)
         check_reference(self.reference)

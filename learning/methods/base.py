@@ -7,10 +7,11 @@ the ethogram bookkeeping, and a subclass writes only :meth:`PreferenceController
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller, check_range
+from learning.controller import Controller, Params, check_range
 from learning.errors import EcosimError, ParameterError
 from learning.ethogram import Ethogram
 from learning.policies import UniformStream, argmax, sample_softmax
@@ -18,8 +19,10 @@ from learning.roughsets import CoverageResult, ethogram_coverage
 
 __all__ = [
     "DEFAULT_ATTRIBUTES",
+    "RECORD_P",
     "NoActionError",
     "PreferenceController",
+    "PreferenceParams",
     "RoughReference",
     "check_attributes",
     "check_reference",
@@ -31,6 +34,8 @@ DEFAULT_ATTRIBUTES: tuple[str, ...] = ("s", "pc", "a", "p", "r")
 """The condition attributes B of §3.2 (Table 1: B = {s, PC, a, p(s, a), r})."""
 
 REFERENCES = ("action", "overall")
+RECORD_P = ("decision", "updated")
+"""When the ethogram's ``p`` is read: at decision time (Table 1) or after the step's update."""
 
 
 class NoActionError(EcosimError, ValueError):
@@ -53,10 +58,30 @@ def check_attributes(value: Any) -> None:
 
 def check_reference(value: Any) -> None:
     """Check the reference-reward mode of RCRC/ACRC."""
-    if value not in REFERENCES:
+    check_choice("reference", value, REFERENCES)
+
+
+def check_choice(name: str, value: Any, choices: Sequence[str]) -> None:
+    """Check ``value`` is one of ``choices`` (a string option of a method)."""
+    if value not in choices:
         raise ParameterError(
-            f"'reference' must be one of {', '.join(map(repr, REFERENCES))} (got {value!r})"
+            f"{name!r} must be one of {', '.join(map(repr, choices))} (got {value!r})"
         )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PreferenceParams(Params):
+    """Options shared by the preference methods (Alg. 2-5)."""
+
+    record_p: str = "decision"
+    """The ethogram's ``p``: ``"decision"`` the p(s, a) the choice was drawn from (Table 1:
+    x3's p is x1's p plus x1's reward, the chosen x8 still shows its old p); ``"updated"``
+    p(s, a) after the step's update (the chosen row only; rejected rows are unchanged).
+    RCRC and ACRC discretise ``p`` into their reference reward, so this changes what they
+    learn."""
+
+    def validate(self) -> None:
+        check_choice("record_p", self.record_p, RECORD_P)
 
 
 def episode_coverage(
@@ -81,7 +106,8 @@ class PreferenceController(Controller):
     """A Gibbs-softmax actor over preferences p(s, a), all starting at 0 (Alg. 2-5).
 
     Subclasses implement :meth:`_update`, returning the new p(s, a) and the reference
-    reward in force (written to the ethogram's ``r_ref``).
+    reward in force (written to the ethogram's ``r_ref``).  The ethogram's ``p`` is the
+    preference at decision time (Table 1) unless ``params.record_p == "updated"``.
     """
 
     knowledge_fields: tuple[str, ...] = ("p",)
@@ -91,6 +117,7 @@ class PreferenceController(Controller):
         self.p: dict[tuple[Hashable, Hashable], float] = {}
         self._u = UniformStream(self.rng)
         self._last: tuple | None = None
+        self._record_updated = getattr(self.params, "record_p", "decision") == "updated"
 
     def act(
         self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
@@ -131,7 +158,8 @@ class PreferenceController(Controller):
         else:  # no matching act(): the environment chose; record A(s) = {a}
             actions, prefs, i = (action,), [self.p.get((state, action), 0.0)], 0
         new_p, r_ref = self._update(state, action, reward, next_state, prefs[i])
-        prefs[i] = new_p
+        if self._record_updated:
+            prefs[i] = new_p  # record_p="updated": the chosen row shows p after the update
         self.ethogram.record(t, state, pc, actions, i, prefs, None, reward, r_ref, extra)
 
     def _update(

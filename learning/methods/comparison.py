@@ -19,11 +19,12 @@ import dataclasses
 from collections.abc import Hashable
 from typing import Any
 
-from learning.controller import Params, register
+from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
     PreferenceController,
+    PreferenceParams,
     RoughReference,
     check_attributes,
     check_reference,
@@ -34,7 +35,7 @@ __all__ = ["IRC", "RCRC", "IRCParams", "RCRCParams"]
 
 
 @dataclasses.dataclass(frozen=True)
-class IRCParams(Params):
+class IRCParams(PreferenceParams):
     """Hyperparameters of incremental reinforcement comparison (Alg. 2)."""
 
     beta: float = 0.1
@@ -43,6 +44,7 @@ class IRCParams(Params):
     """Reference-reward step size α in (0, 1] (Eq. 23)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("alpha", self.alpha, open_low=True)
 
@@ -52,7 +54,7 @@ class IRC(PreferenceController):
     """Incremental reinforcement comparison (Alg. 2).
 
     Knowledge: ``p`` (preferences keyed by (s, a)) and ``r_bar`` (the reference reward).
-    Ethogram: ``p`` the preferences of A(s) after the step, ``q`` NaN, ``r_ref`` the r̄ the
+    Ethogram: ``p`` the preferences of A(s) at decision time (``record_p``), ``q`` NaN, ``r_ref`` the r̄ the
     step's update compared with (before Eq. 23 moves it).
     """
 
@@ -75,7 +77,7 @@ class IRC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class RCRCParams(Params):
+class RCRCParams(PreferenceParams):
     """Hyperparameters of rough coverage reinforcement comparison (Alg. 3)."""
 
     beta: float = 0.1
@@ -86,6 +88,7 @@ class RCRCParams(Params):
     """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         check_reference(self.reference)
         check_attributes(self.attributes)

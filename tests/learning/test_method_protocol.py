@@ -152,8 +152,9 @@ def test_ethogram_columns(name):
     assert np.isnan(eth["q"]).all() != has_q
     if has_q:
         assert eth["p"].tolist() == eth["q"].tolist()  # both Q(s, a) at decision time
-    else:
-        assert eth["p"].tolist() == [ctl.p.get(("s", b), 0.0) for b in ACTIONS]
+    else:  # the preferences the choice was drawn from (Table 1), all 0 before learning
+        assert eth["p"].tolist() == [0.0] * 4
+        assert ctl.p[("s", a)] != 0.0
     assert np.isnan(eth["r_ref"]).all() == (name in ("ac", "mc"))
 
 
