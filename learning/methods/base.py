@@ -18,13 +18,16 @@ from learning.policies import UniformStream, argmax, sample_softmax
 from learning.roughsets import CoverageResult, ethogram_coverage
 
 __all__ = [
+    "ABSENT",
     "DEFAULT_ATTRIBUTES",
     "RECORD_P",
     "NoActionError",
     "PreferenceController",
     "PreferenceParams",
     "RoughReference",
+    "check_absent",
     "check_attributes",
+    "check_choice",
     "check_reference",
     "episode_coverage",
     "unit_interval",
@@ -34,6 +37,9 @@ DEFAULT_ATTRIBUTES: tuple[str, ...] = ("s", "pc", "a", "p", "r")
 """The condition attributes B of §3.2 (Table 1: B = {s, PC, a, p(s, a), r})."""
 
 REFERENCES = ("action", "overall")
+ABSENT = ("keep", "overall")
+"""What an action absent from an episode's ethogram gets (the thesis is silent): its
+previous value (``"keep"``), or the episode's overall Eq. 26 value (``"overall"``)."""
 RECORD_P = ("decision", "updated")
 """When the ethogram's ``p`` is read: at decision time (Table 1) or after the step's update."""
 
@@ -59,6 +65,11 @@ def check_attributes(value: Any) -> None:
 def check_reference(value: Any) -> None:
     """Check the reference-reward mode of RCRC/ACRC."""
     check_choice("reference", value, REFERENCES)
+
+
+def check_absent(value: Any) -> None:
+    """Check the absent-action rule of RCRC/ACRC/EOE."""
+    check_choice("absent", value, ABSENT)
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> None:
@@ -177,8 +188,10 @@ class RoughReference:
     """Mixin: the reference reward r̄ from rough coverage (Eq. 26), recomputed per episode.
 
     ``r_bar`` is the overall Eq. 26 value and ``r_bar_a`` the action-specific one (Eq. 26
-    over the blocks of each action, §12.1); both start at 0 (Alg. 3).  Actions absent
-    from an episode's ethogram keep their previous value.
+    over the blocks of each action, §12.1); both start at 0 (Alg. 3).  An action absent
+    from an episode's ethogram has no blocks there, and the thesis does not say what its
+    r̄ becomes: with ``params.absent == "keep"`` (the default) it keeps its previous value
+    (0 if never seen); with ``"overall"`` it takes the episode's overall Eq. 26 value.
     """
 
     params: Any
@@ -190,10 +203,14 @@ class RoughReference:
         self.r_bar = 0.0  # Alg. 3: r_bar <- 0
         self.r_bar_a = {}
         self._by_action = self.params.reference == "action"
+        self._absent_overall = self.params.absent == "overall"
 
     def reference(self, a: Hashable) -> float:
         """The reference reward r̄ in force for action ``a``."""
-        return self.r_bar_a.get(a, 0.0) if self._by_action else self.r_bar
+        if not self._by_action:
+            return self.r_bar
+        # an action without blocks in the last episode: its old value, or the overall one
+        return self.r_bar_a.get(a, self.r_bar if self._absent_overall else 0.0)
 
     def _end_with_coverage(self) -> Ethogram:
         steps = list(self.ethogram.steps())
@@ -202,5 +219,8 @@ class RoughReference:
             # Alg. 3/5: extract the ethogram, discretise it, compute r_bar as in Eq. 26
             res, nu_bar, _ = episode_coverage(eth, steps, self.params.attributes)
             self.r_bar = res.overall  # Eq. 26 over all blocks
-            self.r_bar_a.update(nu_bar)  # Eq. 26 over the blocks of each action
+            if self._absent_overall:  # absent actions fall back to r_bar (see reference)
+                self.r_bar_a = dict(nu_bar)  # Eq. 26 over the blocks of each action
+            else:  # absent actions keep their previous value
+                self.r_bar_a.update(nu_bar)  # Eq. 26 over the blocks of each action
         return eth

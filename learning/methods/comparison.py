@@ -26,6 +26,7 @@ from learning.methods.base import (
     PreferenceController,
     PreferenceParams,
     RoughReference,
+    check_absent,
     check_attributes,
     check_reference,
     unit_interval,
@@ -86,11 +87,16 @@ class RCRCParams(PreferenceParams):
     """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
     attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
     """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
+    absent: str = "keep"
+    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
+    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
+    Eq. 26 value (docs/learning.md)."""
 
     def validate(self) -> None:
         super().validate()
         unit_interval("beta", self.beta, open_low=True)
         check_reference(self.reference)
+        check_absent(self.absent)
         check_attributes(self.attributes)
         object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
 
@@ -113,7 +119,7 @@ class RCRC(RoughReference, PreferenceController):
         self._beta = float(self.params.beta)
 
     def _update(self, s: Hashable, a: Hashable, r: float, s_next: Hashable, p_sa: float):
-        r_bar = self.r_bar_a.get(a, 0.0) if self._by_action else self.r_bar
+        r_bar = self.reference(a)
         p_sa = p_sa + self._beta * (r - r_bar)  # Alg. 3: p(s,a) <- p(s,a) + beta [r - r_bar]
         self.p[(s, a)] = p_sa
         return p_sa, r_bar

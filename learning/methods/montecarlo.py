@@ -5,7 +5,12 @@ All three behave with an ε-soft policy π' around the deterministic estimation 
 
 - ``mc`` (Alg. 6): τ is the latest time at which a_τ ≠ π(s_τ); each (s, a) first seen
   at or after τ gets its return R_t (Eq. 12) with weight w = Π_{k=t+1}^{T-1} 1/π'(s_k, a_k)
-  (Eq. 36), averaged into Q by the incremental weighted rule (Eq. 17-18).
+  (Alg. 6, line 16), averaged into Q by the incremental weighted rule (Eq. 17-18).
+  The thesis contradicts itself here: Eq. 36, the weight Alg. 6 is said to be "based
+  on", multiplies from k = t, and Alg. 6 itself from k = t + 1.  We implement Alg. 6
+  (k = t + 1, Sutton & Barto's form: a_t is the action being evaluated, so its own
+  probability does not weight its return).  TOE/EOE use Eq. 39 and Alg. 7, which agree
+  with Eq. 36 (k = t).
 - ``toe`` (Alg. 7): τ is the *first* deviation; for every step t ≥ τ the running mean
   R(s_t, a_t) of the episode's *immediate* rewards is averaged into Q with weight
   w = (1 + ν̄_ac) Π_{k=t}^{T-1} 1/π'(s_k, a_k) (Eq. 39), ν̄_ac the average lower rough
@@ -31,13 +36,14 @@ from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
     NoActionError,
+    check_absent,
     check_attributes,
     episode_coverage,
     unit_interval,
 )
 from learning.policies import UniformStream, argmax, epsilon_soft, sample
 
-__all__ = ["EOE", "MC", "TOE", "MCParams", "RoughMCParams", "log_add"]
+__all__ = ["EOE", "MC", "TOE", "EOEParams", "MCParams", "RoughMCParams", "log_add"]
 
 _NEG_INF = -math.inf
 _TINY = 1e-300  # floor of pi'(s, a) for an action the caller forced against an epsilon = 0 policy
@@ -80,6 +86,20 @@ class RoughMCParams(Params):
         unit_interval("epsilon", self.epsilon, open_low=False)
         check_attributes(self.attributes)
         object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
+
+
+@dataclasses.dataclass(frozen=True)
+class EOEParams(RoughMCParams):
+    """Hyperparameters of EOE (§13.4): those of Alg. 7 and the absent-action rule."""
+
+    absent: str = "keep"
+    """ν̄ of an action absent from the previous episode's ethogram (the thesis is silent):
+    ``"keep"`` its older value (0 if never seen), ``"overall"`` the previous episode's
+    overall Eq. 26 value (docs/learning.md)."""
+
+    def validate(self) -> None:
+        super().validate()
+        check_absent(self.absent)
 
 
 class _OffPolicy(Controller):
@@ -257,7 +277,8 @@ class MC(_OffPolicy):
             if key in first:
                 continue  # Alg. 6: t is the first occurrence of (s, a) at or after tau
             first.add(key)
-            # Eq. 36: w = prod_{k=t+1}^{T-1} 1/pi'(s_k, a_k), as log w
+            # Alg. 6 line 16: w = prod_{k=t+1}^{T-1} 1/pi'(s_k, a_k), as log w.  Eq. 36
+            # starts at k = t; the thesis contradicts itself and we follow Alg. 6.
             self._weighted_step(key, log_w[t], R[t])  # N/D of Alg. 6 via Eq. 18
 
 
@@ -266,7 +287,8 @@ class _RoughOffPolicy(_OffPolicy):
 
     log_W0 = 0.0  # Alg. 7: W(s, a) <- 1
 
-    def _nu_bar(self, current: dict[Hashable, float]) -> dict[Hashable, float]:
+    def _nu_bar(self, current: dict[Hashable, float], overall: float) -> tuple[dict, float]:
+        """ν̄_ac for this episode's weights, and the value of an action missing from it."""
         raise NotImplementedError  # pragma: no cover - abstract
 
     def _learn(self, episode: list[tuple], eth: Ethogram, steps: list[tuple]) -> None:
@@ -277,7 +299,7 @@ class _RoughOffPolicy(_OffPolicy):
                 tau = t  # Alg. 7: tau <- the first time at which a_tau != pi(s_tau)
                 break
         res, current, labels = episode_coverage(eth, steps, self.params.attributes)  # Eq. 37
-        nu_bar = self._nu_bar(current)
+        nu_bar, missing = self._nu_bar(current, res.overall)
         log_prod = _neg_log_suffix([e[3] for e in episode], inclusive=True)
         C: dict[tuple, int] = {}  # Alg. 7: C(s, a) <- 0 (reset every episode)
         Rm: dict[tuple, float] = {}  # Alg. 7: R(s, a) <- 0 (reset every episode)
@@ -290,10 +312,10 @@ class _RoughOffPolicy(_OffPolicy):
             R_sa = R_sa + (r - R_sa) / c  # Alg. 7: R <- R + 1/C [r_t - R] (immediate rewards)
             Rm[key] = R_sa
             # Eq. 39: w = (1 + nu_bar_ac) prod_{k=t}^{T-1} 1/pi'(s_k, a_k), as log w
-            log_w = math.log1p(nu_bar.get(a, 0.0)) + log_prod[t]
+            log_w = math.log1p(nu_bar.get(a, missing)) + log_prod[t]
             self._weighted_step(key, log_w, R_sa)  # Alg. 7: W += w; Q += w/W [R - Q]
         # r_ref of each row: the nu_bar_ac this episode's weights used for that row's action
-        used = np.array([nu_bar.get(a, 0.0) for a in labels], dtype=float)
+        used = np.array([nu_bar.get(a, missing) for a in labels], dtype=float)
         if len(used):
             eth.columns["r_ref"] = used[res.block_action[res.block]]
 
@@ -309,8 +331,8 @@ class TOE(_RoughOffPolicy):
     name = "toe"
     Params = RoughMCParams
 
-    def _nu_bar(self, current: dict[Hashable, float]) -> dict[Hashable, float]:
-        return current
+    def _nu_bar(self, current: dict[Hashable, float], overall: float) -> tuple[dict, float]:
+        return current, 0.0  # every action of the episode has rows in its own ethogram
 
 
 @register
@@ -318,21 +340,31 @@ class EOE(_RoughOffPolicy):
     """End-of-episode off-policy Monte Carlo with approximation spaces (§13.4).
 
     ν̄_ac comes from the previous episode's ethogram (0 in the first episode); it is
-    knowledge (``nu_bar``) and travels with copies and checkpoints.
+    knowledge (``nu_bar``, and ``nu_bar_overall``, the previous episode's overall Eq. 26
+    value) and travels with copies and checkpoints.  An action absent from the previous
+    episode's ethogram keeps its older ν̄ (``absent="keep"``, 0 if never seen) or takes
+    ``nu_bar_overall`` (``absent="overall"``); the thesis does not say.
     """
 
     name = "eoe"
-    Params = RoughMCParams
-    knowledge_fields = (*_OffPolicy.knowledge_fields, "nu_bar")
+    Params = EOEParams
+    knowledge_fields = (*_OffPolicy.knowledge_fields, "nu_bar", "nu_bar_overall")
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.nu_bar: dict[Hashable, float] = {}
+        self.nu_bar_overall = 0.0
+        self._absent_overall = self.params.absent == "overall"
+
+    def _missing(self) -> float:
+        return self.nu_bar_overall if self._absent_overall else 0.0
 
     def _r_ref(self, a: Hashable) -> float:
-        return self.nu_bar.get(a, 0.0)
+        return self.nu_bar.get(a, self._missing())
 
-    def _nu_bar(self, current: dict[Hashable, float]) -> dict[Hashable, float]:
-        previous = self.nu_bar
-        self.nu_bar = {**previous, **current}  # in force from the next episode
-        return previous
+    def _nu_bar(self, current: dict[Hashable, float], overall: float) -> tuple[dict, float]:
+        previous, missing = self.nu_bar, self._missing()
+        # in force from the next episode; absent actions keep theirs or fall back (_missing)
+        self.nu_bar = dict(current) if self._absent_overall else {**previous, **current}
+        self.nu_bar_overall = overall
+        return previous, missing

@@ -145,7 +145,7 @@ def _mc(name, **kw):
 
 
 class TestMC:
-    """Alg. 6: τ the latest deviation, Eq. 12 returns, Eq. 36 weights, Eq. 18 averaging."""
+    """Alg. 6: τ the latest deviation, Eq. 12 returns, Alg. 6 weights (k = t + 1), Eq. 18."""
 
     def test_first_episode(self):
         """Q = R_t of each first visit from τ on (W starts at 0, so Q = N/D = R)."""
@@ -181,7 +181,7 @@ class TestMC:
         assert ("s0", "y") not in ctl.Q and ("s0", "y") not in ctl.log_W
         assert ctl.Q[("s1", "y")] == 2.0
         w = math.exp(ctl.log_W[("s1", "y")])
-        assert w == pytest.approx(1 / 0.75)  # Eq. 36: product over k = t+1 .. T-1
+        assert w == pytest.approx(1 / 0.75)  # Alg. 6: product over k = t+1 .. T-1 (Eq. 36 would start at k = t)
 
 
 class TestTOE:
