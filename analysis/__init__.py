@@ -16,7 +16,7 @@ rough-set views); the rest is numpy, pandas, pyarrow, scipy and matplotlib.
 from analysis.load import AnalysisError, RunSet, find_runs, load, read_runs, runs
 from analysis.metrics import DANGER_STATES, INSPECT_ACTION, METRICS, episode_metrics, run_outcomes
 from analysis.roughsets import ATTRIBUTES, approximations, episode_coverage
-from analysis.stats import Comparison, compare, mean_band, t_interval, tail_means
+from analysis.stats import Comparison, compare, holm, mean_band, t_interval, tail_means
 
 __all__ = [
     "ATTRIBUTES",
@@ -32,6 +32,7 @@ __all__ = [
     "episode_coverage",
     "episode_metrics",
     "find_runs",
+    "holm",
     "load",
     "mean_band",
     "panel_figure",

@@ -11,10 +11,17 @@ last half of the episodes, by how much, with a 95% interval and a test across se
 * Fig. 17-22: "TOE and EOE ... consistently do better than the conventional off-policy
   method" (TOE > MC, EOE > MC) and "TOE ... tends to do better than ... EOE" (TOE >= EOE).
 
-A ">" claim agrees when the difference is positive and significant (p < 0.05); a ">="
-claim agrees unless the other method is significantly ahead.  Claims are judged on the
-normalised average reward; the Q and RMS figures are described, not judged (§14 makes no
-directional claim about them beyond "fairly close together").
+The statistics are declared in docs/experiments.md: the primary test is the paired t-test
+across seeds (Wilcoxon signed-rank as a sensitivity check), and the p-values of one figure
+(all its panels and claims) are adjusted together by Holm's method.  A ">" claim agrees
+when the difference is positive and significant after adjustment (adjusted p < 0.05); a
+">=" claim agrees unless the other method is significantly ahead after adjustment.
+Claims are judged on the normalised average reward; the Q and RMS figures are described,
+not judged (§14 makes no directional claim about them beyond "fairly close together").
+
+When the runs include the ``random`` baseline (and ``q_learning``), both are drawn in
+every figure, and a section "Does anything beat random?" compares every method's cell
+with random over the same episodes, Holm-adjusted across all those comparisons.
 
 Example::
 
@@ -36,9 +43,9 @@ import pandas as pd
 from analysis.figures import Panel, panel_figure, panel_frames, save
 from analysis.load import runs as open_runs
 from analysis.metrics import METRICS, episode_metrics, run_outcomes
-from analysis.stats import Comparison, compare, tail_means
+from analysis.stats import Comparison, compare, holm, tail_means
 
-__all__ = ["ALPHA", "CLAIMS", "FAMILIES", "ReportResult", "build_report"]
+__all__ = ["ALPHA", "BASELINES", "CLAIMS", "FAMILIES", "ReportResult", "build_report"]
 
 ALPHA = 0.05
 _COLUMNS = ["t", "agent", "s", "a", "q", "r", "size", "charge"]
@@ -78,6 +85,9 @@ FAMILIES: tuple[Family, ...] = (
             Claim("toe", "eoe", ">=", "TOE tends to do better than EOE"))),
 )
 CLAIMS = tuple(c for f in FAMILIES for c in f.claims)
+RANDOM = "random"
+BASELINES = (RANDOM, "q_learning")
+"""Reference arms drawn beside every family: the uniform-random floor and textbook TD."""
 
 
 @dataclass
@@ -105,9 +115,10 @@ def _p(p: float) -> str:
 
 def verdict(relation: str, c: Comparison) -> str:
     """``agrees`` / ``not shown`` / ``contradicts`` for ``a relation b`` given ``a - b``."""
-    if math.isnan(c.p):
+    p = c.p if math.isnan(c.p_adj) else c.p_adj  # the Holm-adjusted value when there is one
+    if math.isnan(p):
         return "untestable"
-    significant = c.p < ALPHA
+    significant = p < ALPHA
     if relation == ">":
         if significant and c.diff > 0:
             return "agrees"
@@ -125,10 +136,35 @@ def _ahead(a: str, b: str, c: Comparison, metric: str) -> str:
         return (f"{lead} ahead of {lag} by {diff:.4f} {METRICS.get(metric, metric)} "
                 f"(only {c.n} seed(s) with data in both: no interval, no test)")
     lo, hi = (c.low, c.high) if c.diff >= 0 else (-c.high, -c.low)
-    sig = "significant" if c.p < ALPHA else "not significant"
+    p = c.p if math.isnan(c.p_adj) else c.p_adj
+    sig = "significant" if p < ALPHA else "not significant"
+    adj = f", Holm-adjusted p = {_p(c.p_adj)}" if not math.isnan(c.p_adj) else ""
     wil = f", Wilcoxon p = {_p(c.p_wilcoxon)}" if not math.isnan(c.p_wilcoxon) else ""
     return (f"{lead} ahead of {lag} by {diff:.4f} {METRICS.get(metric, metric)} "
-            f"(95% CI {lo:.4f} to {hi:.4f}; {c.test} over {c.n} seeds, p = {_p(c.p)}{wil}; {sig})")
+            f"(95% CI {lo:.4f} to {hi:.4f}; {c.test} over {c.n} seeds, p = {_p(c.p)}{adj}{wil}; "
+            f"{sig})")
+
+
+def _effect(c: Comparison) -> str:
+    """The standardised effect (d_z paired, Hedges' g otherwise) with its interval."""
+    if math.isnan(c.effect):
+        return "n/a"
+    name = "d_z" if c.test == "paired t" else "g"
+    return f"{name} = {c.effect:+.2f} ({c.effect_low:+.2f} to {c.effect_high:+.2f})"
+
+
+def _compare_tail(ma: pd.DataFrame, mb: pd.DataFrame, metric: str, fraction: float
+                  ) -> tuple[Comparison, int]:
+    """``a - b`` of two labels' runs over the last ``fraction`` of their common episodes."""
+    total = int(max(ma["episode"].max(), mb["episode"].max()) + 1)
+    return compare(tail_means(ma, metric, fraction=fraction, episodes=total),
+                   tail_means(mb, metric, fraction=fraction, episodes=total)), total
+
+
+def _adjust(entries: list[dict[str, Any]]) -> None:
+    """Holm over one family of comparisons (one figure, or all the "vs random" tests)."""
+    for e, p in zip(entries, holm([e["c"].p for e in entries]), strict=True):
+        e["c"].p_adj = float(p)
 
 
 def _labels_of(panel: Panel, method: str) -> list[str]:
@@ -183,9 +219,16 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
          "tests count the seeds compared)"),
         f"- reward range used for normalising: [{reward_range[0]:g}, {reward_range[1]:g}]",
         ("- per panel: mean across seeds with a 95% t-interval band; differences are "
-         "a - b of each seed's mean over the compared episodes, paired by seed "
-         f"(paired t-test, Wilcoxon signed-rank), significant at p < {ALPHA}, two-sided, per "
-         "panel, with no correction for testing several panels."),
+         "a - b of each seed's mean over the compared episodes, paired by seed. Primary "
+         "test: paired t, two-sided; Wilcoxon signed-rank as a sensitivity check; effect "
+         "size d_z = mean / sd of the paired differences, with a 95% interval (noncentral "
+         f"t). Correction: Holm across every comparison of a figure (its panels and claims); "
+         f"verdicts use the adjusted p < {ALPHA} (docs/experiments.md)."),
+        ("- dependence: panels that share an arm are not independent tests. An arm that "
+         "does not take a panel axis (RCRC has no alpha; random and q_learning take no "
+         "axis) is the same runs in every panel it is drawn in, so two panels agreeing "
+         "through it are not two confirmations. Holm's adjustment stays valid under any "
+         "dependence."),
         ("- metric definitions: docs/experiments.md (normalised average reward, normalised "
          "total Q, RMS of Q)."),
         "",
@@ -194,23 +237,25 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
     figures: list[Path] = []
     present = set(table["method"].astype(str)) if len(table) else set()
     families = [f for f in FAMILIES if len(present & set(f.methods)) >= 2]
-    others = sorted(present - {m for f in families for m in f.methods})
+    baselines = [b for b in BASELINES if b in present] if families else []
+    others = sorted(present - {m for f in families for m in f.methods} - set(baselines))
     if others:
         families.append(Family("other", tuple(others), {"reward_norm": (0, 0)}, ()))
     for fam in families:
         methods = [m for m in fam.methods if m in present]
+        drawn = methods + ([b for b in baselines if b not in methods] if fam.name != "other" else [])
         for metric, numbers in fam.figures.items():
             num = None if testbed is None or fam.name == "other" else numbers[testbed]
             name = f"fig{num}-{metric}.png" if num else f"{fam.name}-{metric}.png"
             heading = (f"Fig. {num}" if num else f"{fam.name.upper()} methods") + \
                 f": {METRICS[metric]} ({', '.join(m.upper() for m in methods)})"
-            fam_panels = [Panel(p.coords, p.metrics[p.metrics["method"].astype(str).isin(methods)])
+            fam_panels = [Panel(p.coords, p.metrics[p.metrics["method"].astype(str).isin(drawn)])
                           for p in panels]
             fam_panels = [p for p in fam_panels if len(p.metrics)]
             if not fam_panels or fam_panels[0].metrics[metric].isna().all():
                 lines += [f"## {heading}", "", f"No {METRICS[metric]} in these runs.", ""]
                 continue
-            order = [lab for m in methods for p in fam_panels for lab in _labels_of(p, m)]
+            order = [lab for m in drawn for p in fam_panels for lab in _labels_of(p, m)]
             fig = panel_figure(fam_panels, metric, title=heading, labels=list(dict.fromkeys(order)))
             save(fig, out / name, dpi=dpi)
             figures.append(out / name)
@@ -220,8 +265,10 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
                 (methods[i], methods[j], None) for i in range(len(methods)) for j in range(i + 1, len(methods))]
             if metric != "reward_norm":
                 pairs = [(c.a, c.b, None) for c in fam.claims] or pairs
-            lines += ["| panel | comparison | ahead, by how much (95% CI), test | §14 claim | verdict |",
-                      "|---|---|---|---|---|"]
+            lines += ["| panel | comparison | ahead, by how much (95% CI), test | effect size "
+                      "(95% CI) | §14 claim | verdict (adjusted) |",
+                      "|---|---|---|---|---|---|"]
+            entries: list[dict[str, Any]] = []
             for i, panel in enumerate(fam_panels):
                 letter = chr(ord("a") + i)
                 for a, b, claim in pairs:
@@ -229,17 +276,20 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
                         for lb in _labels_of(panel, b):
                             ma = panel.metrics[panel.metrics["label"].astype(str) == la]
                             mb = panel.metrics[panel.metrics["label"].astype(str) == lb]
-                            total = int(max(ma["episode"].max(), mb["episode"].max()) + 1)
-                            c = compare(tail_means(ma, metric, fraction=fraction, episodes=total),
-                                        tail_means(mb, metric, fraction=fraction, episodes=total))
-                            v = verdict(claim.relation, c) if claim else "—"
-                            ctext = f"{la} {claim.relation} {lb}" if claim else "(no claim)"
-                            lines.append(f"| ({letter}) {panel.title} | {la} − {lb} | "
-                                         f"{_ahead(la, lb, c, metric)} | {ctext} | {v} |")
-                            rows.append({"figure": num, "metric": metric, "panel": letter,
-                                         "coords": json.dumps(panel.coords), "a": la, "b": lb,
-                                         "claim": ctext, "verdict": v, "episodes": total,
-                                         **c.to_dict()})
+                            c, total = _compare_tail(ma, mb, metric, fraction)
+                            entries.append({"letter": letter, "panel": panel, "la": la, "lb": lb,
+                                            "claim": claim, "c": c, "total": total})
+            _adjust(entries)  # Holm across the figure's panels and claims
+            for e in entries:
+                la, lb, claim, c = e["la"], e["lb"], e["claim"], e["c"]
+                v = verdict(claim.relation, c) if claim else "—"
+                ctext = f"{la} {claim.relation} {lb}" if claim else "(no claim)"
+                lines.append(f"| ({e['letter']}) {e['panel'].title} | {la} − {lb} | "
+                             f"{_ahead(la, lb, c, metric)} | {_effect(c)} | {ctext} | {v} |")
+                rows.append({"figure": num, "metric": metric, "panel": e["letter"],
+                             "coords": json.dumps(e["panel"].coords), "a": la, "b": lb,
+                             "claim": ctext, "verdict": v, "episodes": e["total"],
+                             **c.to_dict()})
             lines.append("")
     comp = pd.DataFrame(rows)
     if len(comp):
@@ -253,11 +303,81 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
                 contra = int((g["verdict"] == "contradicts").sum())
                 lines.append(f"| {claim} | {agree}/{len(g)} | {len(g) - agree - contra}/{len(g)} | {contra}/{len(g)} |")
             lines.append("")
+    if RANDOM in present and panels:
+        beat_lines, beat = _versus_random(panels, table, fraction)
+        lines += beat_lines
+        if len(beat):
+            beat.to_csv(out / "versus_random.csv", index=False)
     if len(metrics):
         lines += _outcomes(metrics, table, fraction)
     md = out / "report.md"
     md.write_text("\n".join(lines) + "\n")
     return ReportResult(out, md, figures, comp, metrics)
+
+
+def _cell_name(label: str, runs: pd.Series, table: pd.DataFrame) -> str:
+    """``"RCRC (beta=0.1)"``: the label and the parameters of its cell."""
+    cells = table.set_index("run").loc[runs.unique(), "cell"].astype(str).unique()
+    try:
+        cell = json.loads(cells[0]) if len(cells) == 1 else {}
+    except (TypeError, ValueError):
+        cell = {}
+    params = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in cell.items())
+    return f"{label} ({params})" if params else label
+
+
+def _versus_random(panels: list[Panel], table: pd.DataFrame, fraction: float
+                   ) -> tuple[list[str], pd.DataFrame]:
+    """Every method's cell against the random arm (each set of runs once), Holm-adjusted."""
+    metric = "reward_norm"
+    entries: list[dict[str, Any]] = []
+    seen: set[tuple] = set()
+    for panel in panels:
+        m = panel.metrics
+        rand = m[m["method"].astype(str) == RANDOM]
+        if not len(rand):
+            continue
+        for la in dict.fromkeys(m.loc[m["method"].astype(str) != RANDOM, "label"].astype(str)):
+            ma = m[m["label"].astype(str) == la]
+            key = (la, tuple(sorted(ma["run"].astype(str).unique())))
+            if key in seen:  # an arm without this panel's axis: the same runs again
+                continue
+            seen.add(key)
+            c, total = _compare_tail(ma, rand, metric, fraction)
+            entries.append({"name": _cell_name(la, ma["run"].astype(str), table), "label": la,
+                            "method": str(ma["method"].iloc[0]), "c": c, "total": total})
+    if not entries:
+        return [], pd.DataFrame()
+    _adjust(entries)
+    lines = ["## Does anything beat random?", "",
+             (f"Each method's cell against the uniform-random controller (`random`, same "
+              f"seeds), {METRICS[metric]} over the last {fraction:.0%} of the episodes: "
+              "paired t, Holm-adjusted across all the comparisons of this section (each "
+              "set of runs once: an arm drawn in several panels is tested once). With n "
+              "seeds the smallest two-sided Wilcoxon p is 2/2^n (0.0625 for 5 seeds), so "
+              "the sensitivity check cannot reach 0.05 below 6 seeds."), "",
+             "| method (cell) | − random, by how much (95% CI), test | effect size (95% CI) | verdict (adjusted) |",
+             "|---|---|---|---|"]
+    rows = []
+    for e in entries:
+        c = e["c"]
+        p = c.p_adj
+        if math.isnan(p):
+            v = "untestable"
+        elif p < ALPHA:
+            v = "beats random" if c.diff > 0 else "worse than random"
+        else:
+            v = "not distinguishable from random"
+        lines.append(f"| {e['name']} | {_ahead(e['label'], 'RANDOM', c, metric)} | {_effect(c)} | {v} |")
+        rows.append({"cell": e["name"], "method": e["method"], "verdict": v,
+                     "episodes": e["total"], **c.to_dict()})
+    beat = pd.DataFrame(rows)
+    n_beat = int((beat["verdict"] == "beats random").sum())
+    n_worse = int((beat["verdict"] == "worse than random").sum())
+    lines += ["", (f"Summary: {n_beat} of {len(beat)} cells beat random, {n_worse} do worse, "
+                   f"{len(beat) - n_beat - n_worse} are not distinguishable from it (adjusted "
+                   f"p < {ALPHA})."), ""]
+    return lines, beat
 
 
 def _outcomes(metrics: pd.DataFrame, table: pd.DataFrame, fraction: float) -> list[str]:

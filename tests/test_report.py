@@ -27,7 +27,7 @@ def sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
     sw = tmp / "sw.yaml"
     sw.write_text(f"name: small\nscenario: {ROOT / 'scenarios' / 'thesis.yaml'}\nduration: 8\n"
                   "seeds: 3\nmethods: {irc: {params: {beta: 0.5}}, rcrc: {params: {beta: 0.5}},\n"
-                  "          mc: {}, toe: {}}\n")
+                  "          mc: {}, toe: {}, eoe: {}, random: {}}\n")
     res = _ecosim("sweep", str(sw), "--out", str(tmp / "out"), "--workers", "2")
     assert res.returncode == 0, res.stderr
     return tmp / "out"
@@ -61,13 +61,41 @@ def test_report_numbers_match_the_metrics(sweep: Path, report: Path) -> None:
     row = comp[(comp.a == "RCRC") & (comp.b == "IRC")].iloc[0]
     assert row["diff"] == pytest.approx(c.diff) and row["p"] == pytest.approx(c.p)
     assert row["low"] == pytest.approx(c.low) and row["n"] == 3
+    # Fig. 13 has one panel and one claim here: a family of one, Holm leaves p as it is
+    assert row["p_adj"] == pytest.approx(c.p)
     lead, diff = ("RCRC", c.diff) if c.diff >= 0 else ("IRC", -c.diff)
     text = (report / "report.md").read_text()
     line = next(ln for ln in text.splitlines() if "| RCRC − IRC |" in ln)
     assert f"{lead} ahead of" in line and f"by {diff:.4f}" in line
-    assert f"paired t over 3 seeds, p = {c.p:.3g}" in line
+    assert f"paired t over 3 seeds, p = {c.p:.3g}, Holm-adjusted p = {c.p:.3g}" in line
     expected = "contradicts" if (c.p < 0.05 and c.diff < 0) else "agrees"
     assert line.rstrip(" |").split("| ")[-1].startswith(expected)
+
+
+def test_report_adjusts_a_figure_with_several_claims(report: Path) -> None:
+    """Fig. 17's three claims are one Holm family: the adjusted p is Holm's of the three."""
+    comp = pd.read_csv(report / "comparisons.csv")
+    fig = comp[(comp.figure == 17) & (comp.metric == "reward_norm")]
+    assert len(fig) == 3  # TOE > MC, EOE > MC, TOE >= EOE
+    assert fig["p_adj"].tolist() == pytest.approx(analysis.holm(fig["p"]).tolist())
+    assert (fig["p_adj"] >= fig["p"]).all()
+
+
+def test_report_compares_every_method_with_random(sweep: Path, report: Path) -> None:
+    """"Does anything beat random?": each method against the random arm, Holm-adjusted."""
+    text = (report / "report.md").read_text()
+    assert "## Does anything beat random?" in text
+    vr = pd.read_csv(report / "versus_random.csv")
+    assert sorted(vr["method"]) == ["eoe", "irc", "mc", "rcrc", "toe"]
+    assert vr["p_adj"].tolist() == pytest.approx(analysis.holm(vr["p"]).tolist())
+    m = analysis.episode_metrics(analysis.load(sweep))
+    total = int(m.loc[m.method.isin(["irc", "random"]), "episode"].max() + 1)
+    c = analysis.compare(analysis.tail_means(m[m.method == "irc"], "reward_norm", episodes=total),
+                         analysis.tail_means(m[m.method == "random"], "reward_norm", episodes=total))
+    row = vr[vr.method == "irc"].iloc[0]
+    assert row["diff"] == pytest.approx(c.diff) and row["p"] == pytest.approx(c.p)
+    beats = row["p_adj"] < 0.05 and row["diff"] > 0
+    assert (row["verdict"] == "beats random") == beats
 
 
 def test_report_states_each_claim(report: Path) -> None:

@@ -56,3 +56,57 @@ def test_compare_falls_back_to_welch_without_shared_seeds() -> None:
     assert c.test == "Welch t"
     assert c.p == pytest.approx(stats.ttest_ind(a, b, equal_var=False).pvalue)
     assert c.diff == pytest.approx(-4 / 3)
+
+
+class TestCompareDegenerate:
+    """Every paired difference the same value: the t statistic is undefined."""
+
+    def test_constant_nonzero_difference_is_not_p_zero(self) -> None:
+        """p is the exact Wilcoxon p, 2 / 2^n, never 0 (the old bug)."""
+        a = pd.Series([1.0, 2.0, 3.0, 4.0, 5.0])
+        c = analysis.compare(a, a - 0.1)
+        assert c.p == pytest.approx(2 / 2**5) and c.p > 0
+        assert c.test.startswith("Wilcoxon") and c.diff == pytest.approx(0.1)
+        assert np.isnan(c.effect)
+
+    def test_constant_zero_difference(self) -> None:
+        """Identical values: p = 1, no difference."""
+        a = pd.Series([1.0, 2.0, 3.0])
+        c = analysis.compare(a, a.copy())
+        assert (c.p, c.diff) == (1.0, 0.0)
+
+
+def test_compare_interval_and_effect_come_from_scipy() -> None:
+    """The mean difference's interval is scipy's; d_z's interval inverts the noncentral t."""
+    a = pd.Series([1.0, 2.0, 3.5, 4.0, 2.5])
+    b = pd.Series([0.5, 1.8, 3.0, 3.9, 1.0])
+    c = analysis.compare(a, b)
+    ci = stats.ttest_rel(a, b).confidence_interval()
+    assert (c.low, c.high) == pytest.approx((ci.low, ci.high))
+    d = (a - b).to_numpy()
+    n = len(d)
+    assert c.effect == pytest.approx(d.mean() / d.std(ddof=1))
+    t = c.effect * np.sqrt(n)
+    assert stats.nct.cdf(t, n - 1, c.effect_low * np.sqrt(n)) == pytest.approx(0.975)
+    assert stats.nct.cdf(t, n - 1, c.effect_high * np.sqrt(n)) == pytest.approx(0.025)
+    assert c.effect_low < c.effect < c.effect_high
+
+
+class TestHolm:
+    """Holm's step-down adjustment."""
+
+    def test_hand_worked(self) -> None:
+        """Sorted p (0.01, 0.03, 0.04) x (3, 2, 1), made monotone, capped at 1."""
+        assert analysis.holm([0.04, 0.01, 0.03]).tolist() == pytest.approx([0.06, 0.03, 0.06])
+        assert analysis.holm([0.5, 0.9]).tolist() == [1.0, 1.0]
+
+    def test_nan_is_left_out_of_the_family(self) -> None:
+        """An untestable comparison does not enlarge the family."""
+        out = analysis.holm([np.nan, 0.02, 0.5])
+        assert np.isnan(out[0]) and out[1:].tolist() == pytest.approx([0.04, 0.5])
+
+    def test_issue_13_panels(self) -> None:
+        """The README's two p-values of Fig. 13 over its six panels: neither stays below 0.05."""
+        adj = analysis.holm([0.035, 0.015, 0.54, 0.6, 0.7, 0.8])
+        assert adj[0] == pytest.approx(0.035 * 5) and adj[1] == pytest.approx(0.015 * 6)
+        assert (adj >= 0.05).all()
