@@ -33,6 +33,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
 import pyarrow as pa
 
 from ecosim.run_writer import make_writer
@@ -131,6 +132,8 @@ class RunResult:
     cpu_time: float = 0.0
     writer_cpu_time: float = 0.0
     write_cpu_time: float = 0.0
+    state_steps: dict[int, int] = dataclasses.field(default_factory=dict)
+    """Decision steps per state (Table 4 for the ecosystem), from the ethograms."""
 
     @property
     def mean_reward(self) -> float:
@@ -209,6 +212,7 @@ class Run:
         self._sim_time = 0.0
         self._next_traj = TRAJECTORY_CHUNK
         self._take_trajectory: Callable[[], pa.Table] | None = None
+        self._state_steps: dict[int, int] = {}
         self.run_dir: Path | None = None
 
     # -- metadata --------------------------------------------------------------------
@@ -266,6 +270,7 @@ class Run:
             self._writer.trajectory(self._take_trajectory())
             self._traj_time += time.perf_counter() - t0
         self._episodes.append(summary)
+        _count_states(ethogram, self._state_steps)
         if self.on_episode_hook is not None:
             self.on_episode_hook(summary)
 
@@ -356,7 +361,8 @@ class Run:
                            self._write_time, stats, reason, companion_status,
                            writer_time=self._writer.busy_time, cpu_time=cpu,
                            write_cpu_time=self._write_cpu,
-                           writer_cpu_time=self._writer.cpu_time)
+                           writer_cpu_time=self._writer.cpu_time,
+                           state_steps=dict(sorted(self._state_steps.items())))
         fields: dict[str, Any] = {
             "counts": {
                 "episodes": len(self._episodes),
@@ -364,6 +370,7 @@ class Run:
                 "rows": self._episodes.rows(),
                 "sim_time": result.sim_time,
                 **stats,
+                "state_steps": {str(k): v for k, v in result.state_steps.items()},
             },
             "timing": {
                 "wall_s": wall,
@@ -402,6 +409,25 @@ class Run:
         except Exception as exc:  # noqa: BLE001
             return f"writing the run's files failed: {type(exc).__name__}: {exc}"
         return None
+
+
+def _count_states(ethogram: Ethogram, counts: dict[int, int]) -> None:
+    """Add the episode's decision steps per state to ``counts``.
+
+    A step is the block of rows one agent wrote at one time (one row per action of A(s)),
+    so steps are counted whatever ``d`` holds (``decide_by_reward`` changes d).
+    """
+    if not len(ethogram) or "s" not in ethogram.columns:
+        return
+    s = np.asarray(ethogram["s"])
+    if s.dtype.kind not in "iu":
+        return  # states that are not Table 4 codes (a user's environment)
+    t, agent = np.asarray(ethogram["t"]), np.asarray(ethogram["agent"])
+    first = np.ones(len(s), bool)
+    first[1:] = (t[1:] != t[:-1]) | (agent[1:] != agent[:-1])
+    states, n = np.unique(s[first], return_counts=True)
+    for k, c in zip(states.tolist(), n.tolist(), strict=True):
+        counts[k] = counts.get(k, 0) + c
 
 
 def _arrow_schema(ethogram: Ethogram) -> pa.Schema:

@@ -116,6 +116,20 @@ def _stat_lines(stats: dict[str, Any]) -> list[tuple[str, str]]:
     return rows
 
 
+def _state_lines(steps: dict[int, int]) -> list[tuple[str, str]]:
+    """State occupancy: the share of decision steps in each Table 4 state, and what is missing."""
+    total = sum(steps.values())
+    if not total:
+        return []
+    share = " ".join(f"{k}:{100 * v / total:.1f}%" for k, v in sorted(steps.items()))
+    swarm = list(range(17))  # Table 4's swarm states 0-16 (17: not in a swarm)
+    missing = [k for k in swarm if not steps.get(k)]
+    seen = f"{len(swarm) - len(missing)} of 17 swarm states (0-16) occur"
+    if missing:
+        seen += f"; never: {', '.join(map(str, missing))}"
+    return [("states", f"{share} of {total} decision steps"), ("", seen)]
+
+
 def _listing(run_dir: Path) -> list[str]:
     return [p.name + ("/" if p.is_dir() else "") for p in sorted(run_dir.iterdir())
             if not p.name.startswith(".")]
@@ -131,6 +145,7 @@ def summary(result: RunResult, scenario: Scenario) -> str:
         ("speed", f"{result.speed:.1f} sim s per wall s"),
         *_stat_lines(result.stats),
         ("mean reward", "n/a" if math.isnan(mr) else f"{mr:.4f} per episode"),
+        *_state_lines(result.state_steps),
         ("files", f"{result.run_dir}/  ({', '.join(_listing(result.run_dir))})"),
     ]
     for name, status in result.companions.items():

@@ -14,4 +14,8 @@ methods:
   mc: {}
   toe: {}
   eoe: {}
+  # Baselines (issue 13): does anything learn?  Each is drawn in every panel, compared
+  # seed by seed with every method over the last half of the episodes.
+  random: {axes: []}         # uniform over A(s): the floor every method must beat
+  q_learning: {axes: []}     # the textbook TD control (Sutton & Barto §6.5), its defaults
 figures: [17, 19, 21]

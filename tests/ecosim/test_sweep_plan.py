@@ -118,15 +118,17 @@ def test_sweep_parameters_replace_the_base_scenarios(tmp_path: Path) -> None:
     assert cfg["seed"] == plan.runs[0].seed and cfg["duration"] == 600
 
 
-@pytest.mark.parametrize("name,runs", [
-    ("thesis-rc", (6 + 3) * 10), ("thesis-ac", 12 * 10), ("thesis-mc", 3 * 10),
-    ("thesis-vision-rc", (6 + 3) * 10), ("thesis-vision-ac", 12 * 10), ("thesis-vision-mc", 3 * 10),
+@pytest.mark.parametrize("name,runs", [  # + 2: the random and q_learning arms, one cell each
+    ("thesis-rc", (6 + 3 + 2) * 10), ("thesis-ac", (12 + 2) * 10), ("thesis-mc", (3 + 2) * 10),
+    ("thesis-vision-rc", (6 + 3 + 2) * 10), ("thesis-vision-ac", (12 + 2) * 10),
+    ("thesis-vision-mc", (3 + 2) * 10),
 ])
 def test_shipped_sweeps_load(name: str, runs: int) -> None:
-    """Every shipped thesis sweep validates and has at least 10 seeds per cell."""
+    """Every shipped thesis sweep validates, has 10 seeds per cell and the two baselines."""
     plan = load_plan(ROOT / "scenarios" / "sweeps" / f"{name}.yaml")
     assert len(plan.runs) == runs
     assert len(plan.sweep.seed_list()) >= 10
+    assert {"random", "q_learning"} <= {r.method for r in plan.runs}
 
 
 def test_cli_refuses_a_bad_sweep_file_without_running(tmp_path: Path) -> None:
