@@ -131,6 +131,8 @@ def verdict(relation: str, c: Comparison) -> str:
 def _ahead(a: str, b: str, c: Comparison, metric: str) -> str:
     if math.isnan(c.diff):
         return f"{a} vs {b}: no data"
+    if c.test.startswith("none"):
+        return f"{a} and {b} equal on every one of {c.n} seeds (no test needed; p = 1)"
     lead, lag, diff = (a, b, c.diff) if c.diff >= 0 else (b, a, -c.diff)
     if math.isnan(c.p):
         return (f"{lead} ahead of {lag} by {diff:.4f} {METRICS.get(metric, metric)} "

@@ -110,3 +110,14 @@ class TestHolm:
         adj = analysis.holm([0.035, 0.015, 0.54, 0.6, 0.7, 0.8])
         assert adj[0] == pytest.approx(0.035 * 5) and adj[1] == pytest.approx(0.015 * 6)
         assert (adj >= 0.05).all()
+
+
+def test_report_words_identical_arms_plainly() -> None:
+    """Two arms equal on every seed are reported as equal, not as one 'ahead by 0'."""
+    from analysis.report import _ahead, verdict
+
+    a = pd.Series([0.2, 0.4, 0.3])
+    c = analysis.compare(a, a.copy())
+    assert _ahead("TOE", "EOE", c, "reward_norm") == (
+        "TOE and EOE equal on every one of 3 seeds (no test needed; p = 1)")
+    assert verdict(">=", c) == "agrees (comparable)" and verdict(">", c).startswith("not shown")
