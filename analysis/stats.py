@@ -63,10 +63,13 @@ def mean_band(metrics: pd.DataFrame, metric: str, *, by: str | list[str] = "meth
     keys = [by] if isinstance(by, str) else list(by)
     g = metrics.groupby(keys + ["episode"], observed=True, sort=True)[metric]
     out = g.agg(n="count", mean="mean", sd="std").reset_index()
-    tq = stats.t.ppf(0.5 + level / 2, np.maximum(out["n"] - 1, 1))
-    half = np.where(out["n"] > 1, tq * out["sd"].fillna(0) / np.sqrt(out["n"].clip(lower=1)), 0.0)
-    out["low"] = out["mean"] - half
-    out["high"] = out["mean"] + half
+    n = out["n"].to_numpy(float)
+    se = out["sd"].fillna(0).to_numpy(float) / np.sqrt(np.maximum(n, 1))
+    spread = (n > 1) & (se > 0)  # one run, or runs all equal: the band is the mean itself
+    lo, hi = stats.t.interval(level, np.maximum(n - 1, 1), loc=out["mean"].to_numpy(float),
+                              scale=np.where(spread, se, 1.0))
+    out["low"] = np.where(spread, lo, out["mean"])
+    out["high"] = np.where(spread, hi, out["mean"])
     return out.drop(columns="sd")
 
 
