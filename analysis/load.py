@@ -204,16 +204,21 @@ class RunSet:
         return replace(self, runs=self.runs[keep.to_numpy(bool)])
 
     def episodes(self, spec: Any = None, stop: int | None = None) -> RunSet:
-        """Keep episodes: ``episodes(10)`` one, ``episodes(0, 100)`` or ``episodes((0, 100))``
-        a half-open range, ``episodes([1, 5, 9])`` a list, ``episodes(slice(None, None, 10))``."""
+        """Keep the episodes named by ``spec``.
+
+        ``episodes(10)`` one, ``episodes(0, 100)`` or ``episodes((0, 100))`` a half-open
+        range, ``episodes([1, 5, 9])`` a list, ``episodes(slice(None, None, 10))``.
+        """
         if stop is not None:
             spec = (spec, stop)
         lo, hi, explicit = _episode_set(spec)
         return replace(self, episode_range=(lo, hi, None if explicit is None else frozenset(explicit)))
 
     def filter(self, expression: ds.Expression) -> RunSet:
-        """Add a pyarrow filter on ethogram columns, pushed down to the scan
-        (e.g. ``pyarrow.dataset.field("d") == 1``)."""
+        """Add a pyarrow filter on ethogram columns, pushed down to the scan.
+
+        For example ``pyarrow.dataset.field("d") == 1``.
+        """
         return replace(self, filters=self.filters + (expression,))
 
     # -- reading -------------------------------------------------------------------

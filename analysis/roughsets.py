@@ -99,7 +99,8 @@ def episode_coverage(df: pd.DataFrame, attributes: Sequence[str] = ATTRIBUTES, *
     Args:
         df: rows as returned by :func:`analysis.load`.
         attributes: the condition attributes B.
-        action, decision: the action and decision columns.
+        action: the action column.
+        decision: the decision-flag column.
         per_agent: one row per (run, episode, agent) instead of the mean over agents.
 
     Returns:

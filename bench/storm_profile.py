@@ -89,7 +89,8 @@ def main() -> None:
     print(f"decision steps: {len(df)}")
     if not len(df):
         return
-    pct = lambda c: {int(k): round(100 * v, 2) for k, v in df[c].value_counts(normalize=True).sort_index().items()}
+    def pct(c):
+        return {int(k): round(100 * v, 2) for k, v in df[c].value_counts(normalize=True).sort_index().items()}
     print("state occupancy %:", pct("s"))
     print("pc occupancy %:", pct("pc"))
     print("action share %:", pct("a"))

@@ -1,3 +1,5 @@
+"""``python -m ecosim``: the ``ecosim`` command."""
+
 import sys
 
 from ecosim.cli import main

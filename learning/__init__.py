@@ -11,7 +11,7 @@ from learning.errors import EcosimError, ParameterError, UnknownMethodError
 from learning.ethogram import CORE_COLUMNS, Ethogram, EthogramRecorder
 from learning import methods as _methods  # noqa: F401,E402  (registers irc rcrc ac acrc mc toe eoe)
 
-__all__ = sorted([
+__all__ = [
     "CORE_COLUMNS",
     "Controller",
     "EcosimError",
@@ -24,4 +24,4 @@ __all__ = sorted([
     "method_class",
     "method_names",
     "register",
-])
+]

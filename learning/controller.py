@@ -21,7 +21,7 @@ import copy as _copy
 import dataclasses
 import pickle
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Hashable, Mapping, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -74,6 +74,10 @@ class Params:
         """Raise :class:`ParameterError` for any out-of-range field."""
 
 
+#: The base under a second name: inside :class:`Controller`, ``Params`` is the class variable.
+_ParamsBase = Params
+
+
 class Controller(ABC):
     """One instance of a learning method, owning its knowledge, its RNG and its ethogram.
 
@@ -94,13 +98,14 @@ class Controller(ABC):
 
     def __init__(
         self,
-        params: Params | None = None,
+        params: _ParamsBase | None = None,
         *,
         rng: np.random.Generator | None = None,
         agent: Hashable = 0,
         decide_by_reward: bool = False,
     ) -> None:
-        self.params = params if params is not None else type(self).Params()
+        # Any: each method reads the fields of its own Params subclass.
+        self.params: Any = params if params is not None else type(self).Params()
         self.rng = rng if rng is not None else np.random.default_rng()
         self.ethogram = EthogramRecorder(agent, decide_by_reward=decide_by_reward)
 

@@ -12,18 +12,16 @@ from vision.errors import CameraError, ConfigError, ServoError, VisionError
 from vision.process import TrackerProcess, spawn_tracker
 from vision.tracker import Tracker, run_tracker
 
-__all__ = sorted(
-    [
-        "CameraError",
-        "ConfigError",
-        "ServoError",
-        "Tracker",
-        "TrackerProcess",
-        "TrackerScenario",
-        "VisionConfig",
-        "VisionError",
-        "parse_vision",
-        "run_tracker",
-        "spawn_tracker",
-    ]
-)
+__all__ = [
+    "CameraError",
+    "ConfigError",
+    "ServoError",
+    "Tracker",
+    "TrackerProcess",
+    "TrackerScenario",
+    "VisionConfig",
+    "VisionError",
+    "parse_vision",
+    "run_tracker",
+    "spawn_tracker",
+]

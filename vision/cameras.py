@@ -46,7 +46,7 @@ class Camera(ABC):
         """The true target position in the last frame, when the source knows it."""
         return None
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - a no-op default: sources with nothing to release
         """Release the source."""
 
     def __enter__(self) -> Camera:

@@ -244,7 +244,7 @@ class Servo:
         """Close the serial port (never raises)."""
         try:
             self._ser.close()
-        except Exception:  # noqa: BLE001 - closing a dead line must not mask the real error
+        except Exception:  # noqa: BLE001, S110 - closing a dead line must not mask the real error
             pass
 
     def __enter__(self) -> Servo:

@@ -280,7 +280,7 @@ class Tracker:
         last_seen = last_decision = env.now
         episode_end = env.now + self._episode_length()
         next_progress = 0.0
-        for tick in range(1, n_ticks):
+        for _tick in range(1, n_ticks):
             yield env.timeout(period)
             now = env.now
             if rt:

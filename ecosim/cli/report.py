@@ -26,4 +26,5 @@ def report(
 
 
 def register(app: typer.Typer) -> None:
+    """Add the ``report`` command to the CLI."""
     app.command("report")(report)

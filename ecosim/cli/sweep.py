@@ -73,4 +73,5 @@ def sweep(
 
 
 def register(app: typer.Typer) -> None:
+    """Add the ``sweep`` command to the CLI."""
     app.command("sweep")(sweep)

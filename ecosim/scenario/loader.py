@@ -91,7 +91,7 @@ def _got(value: Any) -> str:
 
 
 def _clean_loc(loc: tuple[Any, ...]) -> Path:
-    """pydantic adds tags such as ``function-after[...]`` to a loc for validated unions."""
+    """Pydantic adds tags such as ``function-after[...]`` to a loc for validated unions."""
     return tuple(p for p in loc if isinstance(p, int) or "[" not in str(p))
 
 

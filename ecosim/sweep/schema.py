@@ -12,7 +12,8 @@ A sweep file is YAML, validated like a scenario (every problem at once, each as
     grid:                           # the figure's panel axes: one panel per combination
       beta: [0.1, 0.5, 0.9]
       alpha: [0.1, 0.9]
-    methods:
+
+Methods:
       irc: {}                       # takes every axis of the grid
       rcrc: {axes: [beta]}          # alpha does not apply to RCRC (Alg. 3)
     runs:                           # optional extra cells, listed one by one

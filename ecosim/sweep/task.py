@@ -41,8 +41,11 @@ def _manifests(task_dir: Path) -> list[Path]:
 
 
 def task_status(task_dir: str | Path, digest: str) -> str:
-    """``complete`` if the task folder holds a complete run of this exact spec, else the
-    status found (``failed``, ``interrupted``, ``running`` = killed) or ``pending``."""
+    """The status of one task folder.
+
+    ``complete`` if the folder holds a complete run of this exact spec, else the status
+    found (``failed``, ``interrupted``, ``running`` = killed) or ``pending``.
+    """
     task_dir = Path(task_dir)
     try:
         task = json.loads((task_dir / TASK_FILE).read_text())

@@ -142,8 +142,8 @@ class Sarsa(_TDControl):
         super().__init__(*args, **kwargs)
         self._pending: tuple[Hashable, Hashable, float, Hashable] | None = None
 
-    def _update(self, target_next: float) -> None:
-        s, a, r, _ = self._pending
+    def _update(self, pending: tuple[Hashable, Hashable, float, Hashable], target_next: float) -> None:
+        s, a, r, _ = pending
         row = self.Q[s]
         q = row[a]
         row[a] = q + self._alpha * (r + self._gamma * target_next - q)  # Eq. 6.7
@@ -156,15 +156,15 @@ class Sarsa(_TDControl):
         if not actions:
             raise ValueError(f"no actions available in state {state!r}")
         if self._pending is not None and self._pending[3] != state:
-            self._flush()
+            self._flush(self._pending)
         a, row = self._select(state, actions)
         if self._pending is not None:
-            self._update(row[a])
+            self._update(self._pending, row[a])
         return a
 
-    def _flush(self) -> None:
-        nxt = self.Q.get(self._pending[3])
-        self._update(self._policy_value(nxt) if nxt else 0.0)
+    def _flush(self, pending: tuple[Hashable, Hashable, float, Hashable]) -> None:
+        nxt = self.Q.get(pending[3])
+        self._update(pending, self._policy_value(nxt) if nxt else 0.0)
 
     def observe(
         self,
@@ -178,7 +178,7 @@ class Sarsa(_TDControl):
         extra: Mapping[str, Any] | None = None,
     ) -> None:
         if self._pending is not None:  # observe without act in between: no A' to use
-            self._flush()
+            self._flush(self._pending)
         row = self.Q.get(state)
         if row is None or action not in row:
             row = self._row(self.Q, state, (action,), self._q0)
@@ -187,6 +187,6 @@ class Sarsa(_TDControl):
 
     def end_episode(self) -> Ethogram:
         if self._pending is not None:
-            self._flush()
+            self._flush(self._pending)
         self._last = None
         return self.ethogram.finish()

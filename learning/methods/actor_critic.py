@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Hashable
-from typing import Any
+from typing import Any, ClassVar
 
+from learning.controller import Params as ParamsBase
 from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
@@ -54,8 +55,8 @@ class AC(PreferenceController):
     """
 
     name = "ac"
-    Params = ACParams
-    knowledge_fields = ("p", "V", "count")
+    Params: ClassVar[type[ParamsBase]] = ACParams
+    knowledge_fields: ClassVar[tuple[str, ...]] = ("p", "V", "count")
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 from learning.controller import Controller, Params, check_range
 from learning.errors import EcosimError, ParameterError
@@ -121,7 +121,7 @@ class PreferenceController(Controller):
     preference at decision time (Table 1) unless ``params.record_p == "updated"``.
     """
 
-    knowledge_fields: tuple[str, ...] = ("p",)
+    knowledge_fields: ClassVar[tuple[str, ...]] = ("p",)
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

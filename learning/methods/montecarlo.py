@@ -27,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Hashable, Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -112,7 +112,7 @@ class _OffPolicy(Controller):
     value for the Monte Carlo methods).
     """
 
-    knowledge_fields = ("Q", "log_W", "pi", "actions_of")
+    knowledge_fields: ClassVar[tuple[str, ...]] = ("Q", "log_W", "pi", "actions_of")
     log_W0 = _NEG_INF  # log of the initial W(s, a)
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,19 +44,19 @@ class Bandit(Problem):
     def states(self) -> tuple[Hashable, ...]:
         return (self.STATE,)
 
-    def actions(self, state: Hashable) -> tuple[Hashable, ...]:
+    def actions(self, state: Any) -> tuple[Hashable, ...]:
         return self._arms
 
     def start_distribution(self) -> Sequence[tuple[float, Hashable]]:
         return ((1.0, self.STATE),)
 
-    def transitions(self, state: Hashable, action: Hashable) -> Sequence[Transition]:
+    def transitions(self, state: Any, action: Any) -> Sequence[Transition]:
         return ((1.0, float(self.means[action]), self.TERMINAL, True),)
 
     def reset(self, rng: np.random.Generator) -> Hashable:
         return self.STATE
 
-    def step(self, state: Hashable, action: Hashable, rng: np.random.Generator):
+    def step(self, state: Any, action: Any, rng: np.random.Generator):
         if action not in self._arms:
             raise ParameterError(f"{self.name}: no arm {action!r} (arms 0..{self.k - 1})")
         return float(self.means[action] + self.sigma * rng.standard_normal()), self.TERMINAL, True

@@ -23,6 +23,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -145,11 +146,16 @@ class Problem(ABC):
 
     # -- exact solutions -------------------------------------------------------------
     @cached_property
-    def _arrays(self) -> dict[str, np.ndarray]:
+    def _arrays(self) -> dict[str, Any]:
         """The model as flat arrays: (s, a) pairs grouped by state, outcomes per pair."""
         states = self.states()
         index = self._state_index
-        pair_state, pair_action, o_pair, o_prob, o_rew, o_next = [], [], [], [], [], []
+        pair_state: list[int] = []
+        pair_action: list[Hashable] = []
+        o_pair: list[int] = []
+        o_prob: list[float] = []
+        o_rew: list[float] = []
+        o_next: list[int] = []
         for i, s in enumerate(states):
             for a in self.actions(s):
                 k = len(pair_state)
@@ -197,7 +203,7 @@ class Problem(ABC):
         return float(m["start_p"] @ v[m["start"]])
 
     def optimal_return(self) -> float:
-        """max over policies of J (finite-horizon backward induction, exact)."""
+        """Max over policies of J (finite-horizon backward induction, exact)."""
         return self._optimum
 
     @cached_property
@@ -298,7 +304,7 @@ def run_episode(
     disc = 1.0
     g = problem.gamma
     steps = 0
-    for steps in range(1, limit + 1):  # steps is the count after the loop
+    for steps in range(1, limit + 1):  # noqa: B007 - steps is the count after the loop
         a = controller.act(s, problem.actions(s), explore=explore)
         r, s2, done = problem.step(s, a, rng)
         ret += disc * r

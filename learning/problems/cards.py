@@ -15,6 +15,7 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections.abc import Hashable, Sequence
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ class CardGame(Problem):
     def states(self) -> tuple[Hashable, ...]:
         return self._states
 
-    def actions(self, state: Hashable) -> tuple[Hashable, ...]:
+    def actions(self, state: Any) -> tuple[Hashable, ...]:
         return ("stick",) if state[0] >= 21 else ("hit", "stick")
 
     def start_distribution(self) -> Sequence[tuple[float, Hashable]]:
@@ -82,7 +83,7 @@ class CardGame(Problem):
             out[r] = out.get(r, 0.0) + pf
         return out
 
-    def transitions(self, state: Hashable, action: Hashable) -> Sequence[Transition]:
+    def transitions(self, state: Any, action: Any) -> Sequence[Transition]:
         player, dealer = state
         if action == "stick":
             return tuple((p, r, "end", True) for r, p in self._stick_outcomes(player, dealer).items())
@@ -100,7 +101,7 @@ class CardGame(Problem):
     def reset(self, rng: np.random.Generator) -> Hashable:
         return (_draw(rng) + _draw(rng), _draw(rng))
 
-    def step(self, state: Hashable, action: Hashable, rng: np.random.Generator):
+    def step(self, state: Any, action: Any, rng: np.random.Generator):
         self._outcomes(state, action)  # validates the state and the action
         player, dealer = state
         if action == "hit":

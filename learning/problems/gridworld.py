@@ -11,6 +11,7 @@ directions with probability slip / 2.
 from __future__ import annotations
 
 from collections.abc import Hashable, Iterable, Sequence
+from typing import Any
 
 from learning.controller import check_range
 from learning.errors import ParameterError
@@ -84,7 +85,7 @@ class GridWorld(Problem):
         )
         self._actions = {s: self._available(s) for s in self._cells}
 
-    def _inside(self, cell: tuple[int, int]) -> bool:
+    def _inside(self, cell: tuple[int, ...]) -> bool:
         return 0 <= cell[0] < self.rows and 0 <= cell[1] < self.cols
 
     def _move(self, cell: tuple[int, int], move: str) -> tuple[int, int]:
@@ -108,13 +109,13 @@ class GridWorld(Problem):
     def states(self) -> tuple[Hashable, ...]:
         return self._cells
 
-    def actions(self, state: Hashable) -> tuple[Hashable, ...]:
+    def actions(self, state: Any) -> tuple[Hashable, ...]:
         return self._actions[state]
 
     def start_distribution(self) -> Sequence[tuple[float, Hashable]]:
         return ((1.0, self.start),)
 
-    def transitions(self, state: Hashable, action: Hashable) -> Sequence[Transition]:
+    def transitions(self, state: Any, action: Any) -> Sequence[Transition]:
         outcomes: dict[tuple[float, Hashable, bool], float] = {}
         dirs = [(1.0 - self.slip, action)]
         if self.slip > 0:

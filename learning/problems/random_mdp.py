@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class RandomMDP(Problem):
                 succ = rng.choice(self.n_states, size=min(branching, self.n_states), replace=False)
                 probs = rng.dirichlet(np.ones(len(succ)))
                 rewards = rng.normal(0.0, 1.0, len(succ))
-                out = [((1 - self.p_end) * float(p), float(r), int(s2), False)
+                out: list[Transition] = [((1 - self.p_end) * float(p), float(r), int(s2), False)
                        for p, r, s2 in zip(probs, rewards, succ)]
                 if self.p_end > 0:
                     out.append((self.p_end, 0.0, TERMINAL, True))
@@ -70,11 +71,11 @@ class RandomMDP(Problem):
     def states(self) -> tuple[Hashable, ...]:
         return self._states
 
-    def actions(self, state: Hashable) -> tuple[Hashable, ...]:
+    def actions(self, state: Any) -> tuple[Hashable, ...]:
         return self._actions
 
     def start_distribution(self) -> Sequence[tuple[float, Hashable]]:
         return tuple((1.0 / self.n_states, s) for s in self._states)
 
-    def transitions(self, state: Hashable, action: Hashable) -> Sequence[Transition]:
+    def transitions(self, state: Any, action: Any) -> Sequence[Transition]:
         return self._table[state, action]

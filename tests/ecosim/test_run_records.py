@@ -112,7 +112,8 @@ def test_files_read_back_as_plain_tables(tmp_path: Path) -> None:
     frames = [pd.read_parquet(f) for f in sorted(d.glob("*.parquet"))]
     assert sum(map(len, frames)) == 22
     assert ds.dataset(d, format="parquet").to_table().num_rows == 22
-    assert duckdb.sql(f"select count(*) from read_parquet('{d}/*.parquet')").fetchall() == [(22,)]
+    query = f"select count(*) from read_parquet('{d}/*.parquet')"  # noqa: S608 - d is tmp_path
+    assert duckdb.sql(query).fetchall() == [(22,)]
     assert polars.read_parquet(f"{d}/*.parquet").height == 22
 
 

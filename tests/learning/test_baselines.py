@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+
 import numpy as np
 import pytest
 
@@ -141,5 +143,5 @@ def test_one_row_per_available_action(name: str) -> None:
     m = DynaMaze()
     ep = run_episode(learning.make(name, seed=9), m, np.random.default_rng(1), max_steps=20)
     df = ep.ethogram.to_pandas()
-    assert len(df) == sum(len(m.actions(eval(s))) for s in df[df.d == 1].s)
+    assert len(df) == sum(len(m.actions(ast.literal_eval(s))) for s in df[df.d == 1].s)
     assert np.isfinite(df.p).all() and not df.r_ref.isna().any()

@@ -1,0 +1,17 @@
+# Local hooks only: they call the ruff and mypy of the active environment
+# (pip install -e '.[test]'), so nothing is fetched from the network.
+# Install once: pip install pre-commit && pre-commit install
+repos:
+  - repo: local
+    hooks:
+      - id: ruff
+        name: ruff check
+        entry: python -m ruff check --force-exclude
+        language: system
+        types: [python]
+      - id: mypy
+        name: mypy learning
+        entry: python -m mypy learning
+        language: system
+        pass_filenames: false
+        files: ^learning/
