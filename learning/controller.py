@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import copy as _copy
 import dataclasses
+import math
 import pickle
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -32,10 +33,12 @@ from learning.ethogram import Ethogram, EthogramRecorder
 
 __all__ = [
     "Controller",
+    "LastAct",
     "Params",
     "check_range",
     "make",
     "method_names",
+    "recall",
     "register",
 ]
 
@@ -72,6 +75,64 @@ class Params:
 
     def validate(self) -> None:
         """Raise :class:`ParameterError` for any out-of-range field."""
+
+
+@dataclasses.dataclass(slots=True)
+class LastAct:
+    """What the last ``act`` drew, kept for the ``observe`` of the same step.
+
+    Attributes:
+        state: s, the state ``act`` chose in.
+        actions: A(s) as ``act`` saw it.
+        i: index in ``actions`` of the action drawn.
+        prob: its probability under the behaviour policy (NaN where a method needs none).
+        values: the method's values of A(s) at decision time (preferences, Q), if kept.
+        greedy: whether the action drawn is the greedy one (off-policy Monte Carlo).
+    """
+
+    state: Hashable
+    actions: Sequence[Hashable]
+    i: int
+    prob: float = math.nan
+    values: list[float] | None = None
+    greedy: bool = False
+
+    def drew(self, state: Hashable, action: Hashable) -> bool:
+        """Whether this act chose ``action`` in ``state`` (the common case of ``observe``)."""
+        return self.state == state and self.actions[self.i] == action
+
+
+def recall(
+    last: LastAct | None,
+    state: Hashable,
+    action: Hashable,
+    *,
+    extend: bool = False,
+    value: Callable[[Hashable], float] | None = None,
+) -> tuple[Sequence[Hashable], int, list[float]]:
+    """A(s), the index of ``action`` in it and the decision-time values, for ``observe``.
+
+    When ``last`` drew ``action`` in ``state`` that is act's own record.  Otherwise the
+    environment chose (or ``act`` was not called): an action of the last A(s) of this
+    state is looked up in it; any other action is appended to A(s) (``extend=True``: the
+    ethogram shows every action offered plus the one taken) or stands alone, A(s) = {a}.
+    ``value(a)`` gives the value of an appended or lone action (the values are ``[]``
+    when neither ``last`` nor ``value`` gives any).
+    """
+    if last is not None and last.state == state:
+        actions, i, values = last.actions, last.i, last.values
+        if values is None:
+            values = []
+        if actions[i] == action:
+            return actions, i, values
+        actions = tuple(actions)
+        if action in actions:
+            return actions, actions.index(action), values
+        if extend:
+            if value is not None:
+                values.append(value(action))
+            return (*actions, action), len(actions), values
+    return (action,), 0, [] if value is None else [value(action)]
 
 
 #: The base under a second name: inside :class:`Controller`, ``Params`` is the class variable.

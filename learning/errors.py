@@ -8,7 +8,7 @@ with exit status 2 instead of a traceback.
 
 from __future__ import annotations
 
-__all__ = ["EcosimError", "ParameterError", "UnknownMethodError"]
+__all__ = ["EcosimError", "NoActionError", "ParameterError", "UnknownMethodError"]
 
 
 class EcosimError(Exception):
@@ -17,6 +17,10 @@ class EcosimError(Exception):
 
 class ParameterError(EcosimError, ValueError):
     """A learning parameter is out of range or of the wrong type."""
+
+
+class NoActionError(EcosimError, ValueError):
+    """``act`` was called with an empty A(s)."""
 
 
 class UnknownMethodError(EcosimError, KeyError):

@@ -7,7 +7,8 @@ import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller, Params, register
+from learning.controller import Controller, LastAct, Params, recall, register
+from learning.errors import NoActionError
 from learning.ethogram import Ethogram
 
 __all__ = ["RandomController"]
@@ -28,16 +29,17 @@ class RandomController(Controller):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._last: tuple[Hashable, tuple[Hashable, ...]] | None = None
+        self._last: LastAct | None = None
 
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         actions = tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         if not explore:
             return actions[0]  # no estimation policy: the first action, deterministically
-        self._last = (state, actions)
-        return actions[int(self.rng.integers(len(actions)))]
+        i = int(self.rng.integers(len(actions)))
+        self._last = LastAct(state, actions, i)
+        return actions[i]
 
     def observe(
         self,
@@ -50,12 +52,10 @@ class RandomController(Controller):
         t: float | None = None,
         extra: Mapping[str, Any] | None = None,
     ) -> None:
-        actions = self._last[1] if self._last and self._last[0] == state else (action,)
-        if action not in actions:
-            actions = (*actions, action)
+        actions, i, _ = recall(self._last, state, action, extend=True)
         k = len(actions)
         self.ethogram.record(
-            t, state, pc, actions, actions.index(action), (1.0 / k,) * k, None, reward,
+            t, state, pc, actions, i, (1.0 / k,) * k, None, reward,
             math.nan, extra,
         )
         self._last = None

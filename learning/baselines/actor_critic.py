@@ -22,6 +22,7 @@ from typing import Any
 
 from learning.baselines.tabular import TabularController
 from learning.controller import Params, check_range, register
+from learning.errors import NoActionError
 from learning.ethogram import Ethogram
 
 __all__ = ["ActorCriticTD", "ActorCriticTDParams"]
@@ -63,7 +64,7 @@ class ActorCriticTD(TabularController):
             return self._greedy(self.h, state, actions)
         actions = actions if type(actions) is tuple else tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         row = self._row(self.h, state, actions, 0.0)
         i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 13.2
         self.V.setdefault(state, 0.0)

@@ -22,7 +22,7 @@ from typing import Any
 
 from learning.baselines.tabular import TabularController
 from learning.controller import Params, check_range, register
-from learning.errors import ParameterError
+from learning.errors import NoActionError, ParameterError
 from learning.ethogram import Ethogram
 
 __all__ = ["GradientBandit", "GradientBanditParams"]
@@ -62,7 +62,7 @@ class GradientBandit(TabularController):
             return self._greedy(self.H, state, actions)
         actions = actions if type(actions) is tuple else tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         row = self._row(self.H, state, actions, 0.0)
         i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 2.11
         return actions[i]

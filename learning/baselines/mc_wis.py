@@ -25,7 +25,8 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController, first_argmax
-from learning.controller import Params, check_range, register
+from learning.controller import LastAct, Params, check_range, register
+from learning.errors import NoActionError
 from learning.ethogram import Ethogram
 
 __all__ = ["MCWeightedIS", "MCWeightedISParams"]
@@ -76,10 +77,10 @@ class MCWeightedIS(TabularController):
             return self._greedy(self.Q, state, actions)
         actions = actions if type(actions) is tuple else tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         row = self._row(self.Q, state, actions, self._q0)
         i, prob = self._epsilon_greedy(row, actions, self._eps)
-        self._last = (state, actions, i, prob)
+        self._last = LastAct(state, actions, i, prob)
         return actions[i]
 
     def observe(

@@ -1,9 +1,10 @@
 """Machinery shared by the textbook baselines: dict tables, pre-drawn uniforms, selection.
 
 Tables are plain dicts ``table[s][a]`` (fast in pure Python for the small state spaces
-of the testbeds, and readable in a checkpoint).  Random draws come from a buffer of
-uniforms pre-drawn from the controller's ``numpy.random.Generator`` (one numpy call per
-4096 draws instead of one per step), so a run is still fully determined by the seed.
+of the testbeds, and readable in a checkpoint).  Random draws come from a
+:class:`~learning.policies.UniformStream` on the controller's ``numpy.random.Generator``
+(one numpy call per 4096 draws instead of one per step), so a run is still fully
+determined by the seed.
 
 A state whose row does not exist yet (never acted in) has value 0: that is how terminal
 states, which no learner ever acts in, get V = 0 without the protocol carrying a
@@ -16,13 +17,11 @@ import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller
-from learning.errors import ParameterError
+from learning.controller import Controller, LastAct, recall
+from learning.errors import NoActionError, ParameterError
+from learning.policies import UniformStream
 
 __all__ = ["TabularController", "check_exploration", "first_argmax"]
-
-_BUFFER = 4096
-
 
 def check_exploration(exploration: str) -> None:
     """Refuse an exploration rule other than ``"epsilon"`` or ``"softmax"``."""
@@ -51,10 +50,8 @@ class TabularController(Controller):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._u: list[float] = []
-        self._ui = 0
-        # (state, actions, chosen index, probability of the chosen action) of the last act
-        self._last: tuple[Hashable, tuple[Hashable, ...], int, float] | None = None
+        self._uniform = UniformStream(self.rng)
+        self._last: LastAct | None = None
         # the A(s) tuple last validated per state (each baseline has one table per action
         # set): an identity check lets the next act skip re-validating the row
         self._seen: dict[Hashable, tuple[Hashable, ...]] = {}
@@ -64,15 +61,6 @@ class TabularController(Controller):
     def load_knowledge(self, knowledge: Mapping[str, Any]) -> None:
         super().load_knowledge(knowledge)
         self._seen = {}
-
-    # -- randomness ------------------------------------------------------------------
-    def _uniform(self) -> float:
-        i = self._ui
-        if i >= len(self._u):
-            self._u = self.rng.random(_BUFFER).tolist()
-            i = 0
-        self._ui = i + 1
-        return self._u[i]
 
     # -- tables ----------------------------------------------------------------------
     def _row(self, table: dict, state: Hashable, actions: tuple[Hashable, ...], init: float) -> dict:
@@ -146,13 +134,13 @@ class TabularController(Controller):
                 i = j
                 break
         self._w, self._z = w, z
-        self._last = (state, actions, i, w[i] / z)
+        self._last = LastAct(state, actions, i, w[i] / z)
         return i
 
     def _gibbs_weights(self, row: dict, actions: tuple[Hashable, ...]) -> tuple[list[float], float]:
         """(w, z) of the last :meth:`_gibbs_act` if it was for ``actions``, else recomputed."""
         last = self._last
-        if last is not None and last[1] is actions:
+        if last is not None and last.actions is actions:
             return self._w, self._z
         vals = [row[a] for a in actions]
         top = max(vals)
@@ -163,15 +151,13 @@ class TabularController(Controller):
         """explore=False: the first best action of ``table[state]``; nothing is touched."""
         actions = tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         row = table.get(state)
         return actions[0] if row is None else first_argmax(row, actions)
 
     def _chosen(self, state: Hashable, action: Hashable) -> tuple[tuple[Hashable, ...], int, float]:
         """(A(s), index of ``action``, its probability) from the last act, or a fallback."""
         last = self._last
-        if last is not None and last[0] == state and last[1][last[2]] == action:
-            return last[1], last[2], last[3]
-        if last is not None and last[0] == state and action in last[1]:
-            return last[1], last[1].index(action), math.nan
-        return (action,), 0, math.nan
+        actions, i, _ = recall(last, state, action)
+        prob = last.prob if last is not None and last.drew(state, action) else math.nan
+        return tuple(actions), i, prob  # tuple() of a tuple is itself: act's A(s) object

@@ -15,7 +15,8 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController, check_exploration
-from learning.controller import Params, check_range, register
+from learning.controller import LastAct, Params, check_range, recall, register
+from learning.errors import NoActionError
 from learning.ethogram import Ethogram
 
 __all__ = ["QLearning", "Sarsa", "TDParams"]
@@ -65,7 +66,7 @@ class _TDControl(TabularController):
             i, prob = self._softmax(row, actions, self._tau)
         else:
             i, prob = self._epsilon_greedy(row, actions, self._eps)
-        self._last = (state, actions, i, prob)
+        self._last = LastAct(state, actions, i, prob)
         return actions[i], row
 
     def _policy_value(self, row: dict[Hashable, float]) -> float:
@@ -76,11 +77,7 @@ class _TDControl(TabularController):
         return self._eps * sum(row.values()) / len(row) + (1.0 - self._eps) * max(row.values())
 
     def _record(self, state, action, reward, row, r_ref, pc, t, extra) -> None:
-        last = self._last
-        if last is not None and last[0] == state and last[1][last[2]] == action:
-            actions, i = last[1], last[2]  # the common case: observing the last act
-        else:
-            actions, i, _ = self._chosen(state, action)
+        actions, i, _ = recall(self._last, state, action)
         vals = tuple([row.get(a, self._q0) for a in actions])
         self.ethogram.record(t, state, pc, actions, i, vals, vals, reward, r_ref, extra)
         self._last = None
@@ -97,7 +94,7 @@ class QLearning(_TDControl):
             return self._greedy(self.Q, state, actions)
         actions = actions if type(actions) is tuple else tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         return self._select(state, actions)[0]
 
     def observe(
@@ -154,7 +151,7 @@ class Sarsa(_TDControl):
             return self._greedy(self.Q, state, actions)
         actions = actions if type(actions) is tuple else tuple(actions)
         if not actions:
-            raise ValueError(f"no actions available in state {state!r}")
+            raise NoActionError(f"no actions available in state {state!r}")
         if self._pending is not None and self._pending[3] != state:
             self._flush(self._pending)
         a, row = self._select(state, actions)

@@ -17,13 +17,10 @@ from learning.controller import Params as ParamsBase
 from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
-    DEFAULT_ATTRIBUTES,
     PreferenceController,
     PreferenceParams,
+    RoughParams,
     RoughReference,
-    check_absent,
-    check_attributes,
-    check_reference,
     unit_interval,
 )
 
@@ -82,30 +79,18 @@ class AC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class ACRCParams(PreferenceParams):
+class ACRCParams(RoughParams):
     """Hyperparameters of the rough coverage actor-critic method (Alg. 5)."""
 
     beta: float = 0.1
     """Preference step size β in (0, 1] (Eq. 29)."""
     gamma: float = 1.0
     """Discount rate γ in [0, 1] (Eq. 27)."""
-    reference: str = "action"
-    """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
-    attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
-    """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
-    absent: str = "keep"
-    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
-    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
-    Eq. 26 value (docs/learning.md)."""
 
     def validate(self) -> None:
         super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("gamma", self.gamma, open_low=False)
-        check_reference(self.reference)
-        check_absent(self.absent)
-        check_attributes(self.attributes)
-        object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
 
 
 @register

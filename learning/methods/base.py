@@ -11,8 +11,8 @@ import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any, ClassVar
 
-from learning.controller import Controller, Params, check_range
-from learning.errors import EcosimError, ParameterError
+from learning.controller import Controller, LastAct, Params, check_range, recall
+from learning.errors import NoActionError, ParameterError
 from learning.ethogram import Ethogram
 from learning.policies import UniformStream, argmax, sample_softmax
 from learning.roughsets import CoverageResult, ethogram_coverage
@@ -24,6 +24,7 @@ __all__ = [
     "NoActionError",
     "PreferenceController",
     "PreferenceParams",
+    "RoughParams",
     "RoughReference",
     "check_absent",
     "check_attributes",
@@ -42,10 +43,6 @@ ABSENT = ("keep", "overall")
 previous value (``"keep"``), or the episode's overall Eq. 26 value (``"overall"``)."""
 RECORD_P = ("decision", "updated")
 """When the ethogram's ``p`` is read: at decision time (Table 1) or after the step's update."""
-
-
-class NoActionError(EcosimError, ValueError):
-    """``act`` was called with an empty A(s)."""
 
 
 def unit_interval(name: str, value: Any, *, open_low: bool) -> None:
@@ -95,6 +92,27 @@ class PreferenceParams(Params):
         check_choice("record_p", self.record_p, RECORD_P)
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RoughParams(PreferenceParams):
+    """Options of the methods whose reference reward is rough coverage (RCRC, ACRC; Eq. 26)."""
+
+    reference: str = "action"
+    """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
+    attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
+    """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
+    absent: str = "keep"
+    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
+    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
+    Eq. 26 value (docs/learning.md)."""
+
+    def validate(self) -> None:
+        super().validate()
+        check_reference(self.reference)
+        check_absent(self.absent)
+        check_attributes(self.attributes)
+        object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
+
+
 def episode_coverage(
     ethogram: Ethogram, steps: Sequence[tuple], attributes: Sequence[str]
 ) -> tuple[CoverageResult, dict[Hashable, float], list[Hashable]]:
@@ -127,7 +145,7 @@ class PreferenceController(Controller):
         super().__init__(*args, **kwargs)
         self.p: dict[tuple[Hashable, Hashable], float] = {}
         self._u = UniformStream(self.rng)
-        self._last: tuple | None = None
+        self._last: LastAct | None = None
         self._record_updated = getattr(self.params, "record_p", "decision") == "updated"
 
     def act(
@@ -141,7 +159,7 @@ class PreferenceController(Controller):
         if not explore:
             return actions[argmax(prefs)]
         i = sample_softmax(prefs, self._u())  # Eq. 24
-        self._last = (state, actions, prefs, i)
+        self._last = LastAct(state, actions, i, values=prefs)
         return actions[i]
 
     def observe(
@@ -156,18 +174,10 @@ class PreferenceController(Controller):
         extra: Mapping[str, Any] | None = None,
     ) -> None:
         """Apply the method's update line to p(s, a) and record the step in the ethogram."""
-        last = self._last
+        p = self.p
+        actions, i, prefs = recall(self._last, state, action, extend=True,
+                                   value=lambda b: p.get((state, b), 0.0))
         self._last = None
-        if last is not None and last[0] == state:
-            _, actions, prefs, i = last
-            if actions[i] != action:
-                actions = tuple(actions)
-                if action not in actions:
-                    actions = (*actions, action)
-                    prefs.append(self.p.get((state, action), 0.0))
-                i = actions.index(action)
-        else:  # no matching act(): the environment chose; record A(s) = {a}
-            actions, prefs, i = (action,), [self.p.get((state, action), 0.0)], 0
         new_p, r_ref = self._update(state, action, reward, next_state, prefs[i])
         if self._record_updated:
             prefs[i] = new_p  # record_p="updated": the chosen row shows p after the update

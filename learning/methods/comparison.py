@@ -22,13 +22,10 @@ from typing import Any
 from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
-    DEFAULT_ATTRIBUTES,
     PreferenceController,
     PreferenceParams,
+    RoughParams,
     RoughReference,
-    check_absent,
-    check_attributes,
-    check_reference,
     unit_interval,
 )
 
@@ -78,27 +75,15 @@ class IRC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class RCRCParams(PreferenceParams):
+class RCRCParams(RoughParams):
     """Hyperparameters of rough coverage reinforcement comparison (Alg. 3)."""
 
     beta: float = 0.1
     """Preference step size β in (0, 1] (Alg. 3)."""
-    reference: str = "action"
-    """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
-    attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
-    """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
-    absent: str = "keep"
-    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
-    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
-    Eq. 26 value (docs/learning.md)."""
 
     def validate(self) -> None:
         super().validate()
         unit_interval("beta", self.beta, open_low=True)
-        check_reference(self.reference)
-        check_absent(self.absent)
-        check_attributes(self.attributes)
-        object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
 
 
 @register

@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from learning.controller import Controller, Params, register
+from learning.controller import Controller, LastAct, Params, recall, register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
@@ -123,7 +123,7 @@ class _OffPolicy(Controller):
         self.actions_of: dict[Hashable, dict[Hashable, None]] = {}
         self._u = UniformStream(self.rng)
         self._eps = float(self.params.epsilon)
-        self._last: tuple | None = None
+        self._last: LastAct | None = None
         self._episode: list[tuple[Hashable, Hashable, float, float, bool]] = []
 
     # -- behaviour -------------------------------------------------------------------
@@ -144,7 +144,7 @@ class _OffPolicy(Controller):
             self.pi[state] = actions[g]
         probs = epsilon_soft(len(actions), g, self._eps)  # Eq. 35
         i = sample(probs, self._u())
-        self._last = (state, actions, qs, i, probs[i], i == g)
+        self._last = LastAct(state, actions, i, probs[i], qs, i == g)
         return actions[i]
 
     def observe(
@@ -161,13 +161,10 @@ class _OffPolicy(Controller):
         """Store (s, a, r, π'(s, a)) for the episode's end and record the step."""
         last = self._last
         self._last = None
-        if last is not None and last[0] == state and last[1][last[3]] == action:
-            _, actions, qs, i, prob, greedy = last
+        actions, i, qs = recall(last, state, action, extend=True)
+        if last is not None and last.drew(state, action):
+            prob, greedy = last.prob, last.greedy
         else:  # the environment chose: probability under pi' of that action
-            actions = tuple(last[1]) if last is not None and last[0] == state else (action,)
-            if action not in actions:
-                actions = (*actions, action)
-            i = actions.index(action)
             g = _index(actions, self.pi.get(state, _MISSING))
             probs = (epsilon_soft(len(actions), g, self._eps) if g >= 0
                      else [1.0 / len(actions)] * len(actions))

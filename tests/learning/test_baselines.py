@@ -86,10 +86,10 @@ def test_greedy_evaluation_is_pure(name: str) -> None:
     for _ in range(3):
         run_episode(ctl, m, rng, max_steps=30)
     a = ctl.act((2, 0), m.actions((2, 0)))  # mid-episode, with an act pending
-    before = (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._ui, len(ctl.ethogram))
+    before = (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._uniform._i, len(ctl.ethogram))
     picks = [ctl.act(s, m.actions(s), explore=False) for s in m.states() for _ in range(2)]
     assert picks[::2] == picks[1::2]
-    assert before == (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._ui, len(ctl.ethogram))
+    assert before == (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._uniform._i, len(ctl.ethogram))
     ctl.observe((2, 0), a, 0.0, (1, 0))  # the pending act is still the one observed
     assert len(ctl.ethogram) == 1
 
