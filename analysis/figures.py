@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import matplotlib
@@ -28,6 +29,7 @@ import pandas as pd
 
 from analysis.metrics import METRICS
 from analysis.stats import mean_band
+from learning.records import atomic_save_figure
 
 __all__ = ["Panel", "panel_figure", "panel_frames", "panel_title", "save"]
 
@@ -160,8 +162,8 @@ def panel_figure(panels: list[Panel], metric: str, *, title: str = "",
     return fig
 
 
-def save(fig: plt.Figure, path: Any, *, dpi: int = 110) -> None:
-    """Write ``fig`` as PNG and free it."""
-    fig.savefig(path, dpi=dpi)
+def save(fig: plt.Figure, path: str | Path, *, dpi: int = 110) -> None:
+    """Write ``fig`` atomically (PNG for a ``.png`` path) and free it."""
+    atomic_save_figure(fig, path, dpi=dpi)
     plt.close(fig)
 

@@ -44,6 +44,7 @@ from analysis.figures import Panel, panel_figure, panel_frames, save
 from analysis.load import runs as open_runs
 from analysis.metrics import METRICS, episode_metrics, run_outcomes
 from analysis.stats import Comparison, compare, holm, tail_means
+from learning.records import atomic_write_text
 
 __all__ = ["ALPHA", "BASELINES", "CLAIMS", "FAMILIES", "ReportResult", "build_report"]
 
@@ -203,7 +204,7 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
     if len(metrics):
         labelled = metrics.copy()
         labelled.insert(3, "label", labelled["run"].astype(str).map(table.set_index("run")["label"]))
-        labelled.to_csv(out / "metrics.csv", index=False)
+        atomic_write_text(out / "metrics.csv", labelled.to_csv(index=False))
     lines = [f"# Report: {sweep.get('name', root.name)}", ""]
     if sweep.get("description"):
         lines += [sweep["description"].strip(), ""]
@@ -295,7 +296,7 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
             lines.append("")
     comp = pd.DataFrame(rows)
     if len(comp):
-        comp.to_csv(out / "comparisons.csv", index=False)
+        atomic_write_text(out / "comparisons.csv", comp.to_csv(index=False))
         judged = comp[comp["verdict"] != "—"]
         if len(judged):
             lines += ["## Summary of the §14 claims", "",
@@ -309,11 +310,11 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
         beat_lines, beat = _versus_random(panels, table, fraction)
         lines += beat_lines
         if len(beat):
-            beat.to_csv(out / "versus_random.csv", index=False)
+            atomic_write_text(out / "versus_random.csv", beat.to_csv(index=False))
     if len(metrics):
         lines += _outcomes(metrics, table, fraction)
     md = out / "report.md"
-    md.write_text("\n".join(lines) + "\n")
+    atomic_write_text(md, "\n".join(lines) + "\n")
     return ReportResult(out, md, figures, comp, metrics)
 
 

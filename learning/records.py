@@ -17,6 +17,7 @@ Layout of a run directory::
 from __future__ import annotations
 
 import datetime as _dt
+import io
 import json
 import os
 import platform
@@ -35,13 +36,16 @@ __all__ = [
     "ETHOGRAM_DIR",
     "MANIFEST",
     "Manifest",
+    "atomic_save_figure",
     "atomic_write_bytes",
     "atomic_write_table",
+    "atomic_write_text",
     "ethogram_path",
     "fsync_dir",
     "new_run_dir",
     "package_versions",
     "read_manifest",
+    "utc_now",
     "write_ethogram",
 ]
 
@@ -78,6 +82,22 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
     fsync_dir(path.parent)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_write_bytes`)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_save_figure(fig: Any, path: str | Path, **savefig: Any) -> None:
+    """Save a matplotlib figure to ``path`` atomically, in the format its suffix names.
+
+    ``savefig`` is passed to ``fig.savefig`` (e.g. ``dpi=110``).
+    """
+    path = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=path.suffix.lstrip(".") or "png", **savefig)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def atomic_write_table(
@@ -137,7 +157,7 @@ def new_run_dir(
     """
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
-    now = now or _dt.datetime.now(_dt.timezone.utc)
+    now = now or utc_now()
     base = f"{_slug(name, fallback)}-{now:%Y%m%dT%H%M%SZ}"
     for k in range(1, 10_000):
         path = parent / (base if k == 1 else f"{base}-{k}")
@@ -160,8 +180,13 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+def utc_now() -> _dt.datetime:
+    """The current time, timezone-aware in UTC (every timestamp the records carry)."""
+    return _dt.datetime.now(_dt.UTC)
+
+
 def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+    return utc_now().isoformat(timespec="milliseconds")
 
 
 class Manifest:

@@ -29,6 +29,7 @@ from learning.baselines import BASELINES
 from learning.errors import ParameterError
 from learning.problems import SUITE, make_problem
 from learning.problems import compare as cmp
+from learning.records import atomic_save_figure, atomic_write_text
 
 __all__ = ["bench_methods", "plot_curves", "register"]
 
@@ -74,16 +75,8 @@ def plot_curves(curves: pd.DataFrame, problem: str, path: Path) -> None:
                  "(dashed: thesis methods)", fontsize=10)
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp)
+    atomic_save_figure(fig, path)
     plt.close(fig)
-    tmp.replace(path)
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 def _progress(total: int):
@@ -163,8 +156,8 @@ def bench_methods(
         curves, trials = cmp.compare(method_list, problem_list, seeds=n_seeds,
                                      episodes=budget, evals=n_evals, progress=update)
     summary = cmp.summarise(trials)
-    curves.to_csv(out / "curves.csv", index=False)
-    summary.to_csv(out / "summary.csv", index=False)
+    atomic_write_text(out / "curves.csv", curves.to_csv(index=False))
+    atomic_write_text(out / "summary.csv", summary.to_csv(index=False))
     header = (
         "# ecosim bench-methods\n\n"
         f"{n_seeds} seeds per (problem, method); greedy policy evaluated exactly "
@@ -175,7 +168,7 @@ def bench_methods(
         "end_episode) on one core. `random` has no estimation policy: its greedy action is "
         "the first of A(s), so its row is the untrained greedy policy of every method.\n\n"
     )
-    _write_text(out / "summary.md", header + cmp.summary_markdown(summary))
+    atomic_write_text(out / "summary.md", header + cmp.summary_markdown(summary))
     for p in problem_list:
         plot_curves(curves, p, out / f"{p}.png")
     failed = sorted({f"{t.method} on {t.problem}" for t in trials if t.error})

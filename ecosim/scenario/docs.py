@@ -19,6 +19,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 from ecosim.scenario.schema import Scenario
+from learning.records import atomic_write_text
 
 __all__ = ["DOCS_PATH", "render_markdown", "write"]
 
@@ -140,7 +141,7 @@ def render_markdown() -> str:
 
 def write(path: Path = DOCS_PATH) -> Path:
     """Write the reference to ``path`` (default ``docs/scenarios.md``)."""
-    path.write_text(render_markdown(), encoding="utf-8")
+    atomic_write_text(path, render_markdown())
     return path
 
 

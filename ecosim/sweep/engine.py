@@ -20,7 +20,6 @@ reads their status.
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import logging
 import os
@@ -32,7 +31,7 @@ from typing import Any
 
 from ecosim.sweep.plan import Plan
 from ecosim.sweep.task import execute_task, run_dir_of, task_status
-from learning.records import atomic_write_bytes
+from learning.records import atomic_write_bytes, utc_now
 
 __all__ = ["SWEEP_MANIFEST", "SweepResult", "local_cluster", "read_sweep_manifest", "run_sweep"]
 
@@ -41,7 +40,7 @@ RUNS_DIR = "runs"
 
 
 def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    return utc_now().isoformat(timespec="seconds")
 
 
 @dataclass
