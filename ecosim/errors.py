@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-from learning.errors import EcosimError
+from learning.errors import EcosimError, Problem, ProblemsError
 
-__all__ = ["EcosimError", "ScenarioError"]
+__all__ = ["EcosimError", "Problem", "ProblemsError", "ScenarioError"]
 
 
-class ScenarioError(EcosimError):
+class ScenarioError(ProblemsError):
     """A scenario (or sweep) file is invalid.
 
     Args:
-        problems: one line per problem, each ``file:line:col: key.path: expected (got ...)``.
+        problems: one per problem, each ``file:line:col: key.path: expected (got ...)``.
     """
-
-    def __init__(self, problems: list[str]) -> None:
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))

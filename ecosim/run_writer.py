@@ -40,6 +40,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from learning.errors import EcosimError
 from learning.ethogram import Ethogram
 from learning.records import fsync_dir, write_ethogram
 
@@ -53,7 +54,7 @@ NICENESS = 10
 SEND_BUFFER = 4 * 2**20
 
 
-class WriterError(RuntimeError):
+class WriterError(EcosimError, RuntimeError):
     """The writer process failed or died; the files it finished stay valid."""
 
 

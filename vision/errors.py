@@ -6,7 +6,7 @@ its manifest ``failed`` with the same message as the reason.
 
 from __future__ import annotations
 
-from learning.errors import EcosimError
+from learning.errors import EcosimError, ProblemsError
 
 __all__ = ["CameraError", "ConfigError", "ServoError", "VisionError"]
 
@@ -15,12 +15,8 @@ class VisionError(EcosimError):
     """Base of every error the tracker raises on purpose."""
 
 
-class ConfigError(VisionError, ValueError):
-    """The ``vision:`` section is invalid (each line names the key, expected and got)."""
-
-    def __init__(self, problems: list[str]) -> None:
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
+class ConfigError(VisionError, ProblemsError, ValueError):
+    """The ``vision:`` section is invalid (each problem names the key, expected and got)."""
 
 
 class CameraError(VisionError):

@@ -13,6 +13,8 @@ from typing import Any
 
 import yaml
 
+from learning import errors as _errors
+
 __all__ = ["Located", "Mark", "Problem", "format_path", "parse"]
 
 Path = tuple[str | int, ...]
@@ -39,11 +41,12 @@ class Problem:
     path: Path
     message: str
 
-    def format(self, filename: str) -> str:
-        """``file:line:col: key.path: message``."""
+    def format(self, filename: str) -> _errors.Problem:
+        """``file:line:col: key.path: message``, as a positioned :class:`Problem`."""
         where = f"{filename}:{self.mark.line}:{self.mark.col}"
         key = format_path(self.path)
-        return f"{where}: {key}: {self.message}" if key else f"{where}: {self.message}"
+        line = f"{where}: {key}: {self.message}" if key else f"{where}: {self.message}"
+        return _errors.Problem(self.message, self.path, where, line=line)
 
 
 @dataclass

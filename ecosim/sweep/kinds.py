@@ -25,18 +25,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ecosim.errors import EcosimError
+from ecosim.errors import EcosimError, Problem, ProblemsError
 
 __all__ = ["Kind", "KindProblem", "deep_merge", "get_kind", "kind_names", "register_kind", "resolve"]
 
 
-class KindProblem(EcosimError):
-    """A run configuration is refused: ``problems`` is a list of (key path, message)."""
+class KindProblem(ProblemsError):
+    """A run configuration is refused.
+
+    Args:
+        problems: (key path, message) pairs; each becomes a :class:`Problem` with no file.
+    """
+
+    separator = "; "
 
     def __init__(self, problems: list[tuple[tuple[Any, ...], str]]) -> None:
-        self.problems = list(problems)
-        super().__init__("; ".join(
-            f"{'.'.join(map(str, p)) or '<top>'}: {m}" for p, m in self.problems))
+        super().__init__(Problem(m, p, line=f"{'.'.join(map(str, p)) or '<top>'}: {m}")
+                         for p, m in problems)
 
 
 @dataclass(frozen=True)

@@ -197,7 +197,8 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
                 config = prepare(base, sweep.overrides, method=method, params=params, seed=seed,
                                  duration=sweep.duration)
             except KindProblem as exc:
-                for path, msg in exc.problems:
+                for problem in exc.problems:
+                    path, msg = problem.path, problem.message
                     target = _relocate(tuple(path), where, sweep, located)
                     if target[:1] == ("methods",) and cell:
                         named = [a for a in cell if repr(a) in msg]
