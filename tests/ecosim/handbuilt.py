@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from ecosim.scenario.schema import Scenario
+from learning.controller import LastAct
 from learning.random_controller import RandomController
 
 
@@ -51,5 +52,6 @@ class Always(RandomController):
 
     def act(self, state, actions, *, explore=True):
         actions = tuple(actions)
-        self._last = (state, actions)
-        return self.want if self.want in actions else actions[0]
+        i = actions.index(self.want) if self.want in actions else 0
+        self._last = LastAct(state, actions, i)
+        return actions[i]
