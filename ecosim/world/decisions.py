@@ -57,9 +57,9 @@ _IS_SEARCH = np.zeros(13, bool)
 _IS_SEARCH[list(T.SEARCHES)] = True
 _IS_MOVING = _IS_SEARCH.copy()
 _IS_MOVING[[T.UNDESIRABLE, T.FLEE]] = True
-_IS_DANGER = np.zeros(8, bool)
-_IS_DANGER[[2, 3, 4]] = True
-_AVOIDED = np.zeros((13, 8), bool)  # [action, pc]: the action avoids the danger
+_IS_DANGER = np.zeros(len(T.PC), bool)
+_IS_DANGER[list(T.DANGER_PCS)] = True
+_AVOIDED = np.zeros((13, len(T.PC)), bool)  # [action, pc]: the action avoids the danger
 for _a, _pcs in T.AVOIDS.items():
     if _a != T.REPORT_EMF:
         _AVOIDED[_a, list(_pcs)] = True

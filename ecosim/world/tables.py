@@ -27,16 +27,22 @@ code meaning
 
 from __future__ import annotations
 
+from enum import EnumType, IntEnum
+from typing import Any
+
 import numpy as np
 
 __all__ = [
     "ACTIONS",
     "ACTION_SETS",
     "AVOIDS",
+    "DANGER_PCS",
+    "DANGER_STATES",
     "N_STATES",
     "PC",
     "REWARDS",
     "STATES",
+    "State",
     "reward",
     "rewards",
     "state_of",
@@ -44,6 +50,30 @@ __all__ = [
 ]
 
 N_STATES = 18
+
+
+class State(IntEnum):
+    """Table 4's state codes, named by their conditions (low energy first, as printed)."""
+
+    LOW_WEAK_MOUNTED = 0
+    LOW_PLENTY_MOUNTED = 1
+    LOW_WEAK_GROUND = 2
+    LOW_PLENTY_GROUND = 3
+    LOW_ADVERSARY_WEAK = 4
+    LOW_ADVERSARY_PLENTY = 5
+    LOW_LIGHTNING_WEAK = 6
+    LOW_LIGHTNING_PLENTY = 7
+    LOW_WINDS_WEAK = 8
+    LOW_WINDS_PLENTY = 9
+    MOUNTED_TOWER = 10
+    MOUNTED = 11
+    GROUND = 12
+    GROUND_TOWER = 13
+    ADVERSARY = 14
+    LIGHTNING = 15
+    HIGH_WINDS = 16
+    ALONE = 17  # not in a swarm
+
 
 #: Table 4: state code -> (low energy, danger, sunlight, mounted, tower detected); None = any.
 STATES: dict[int, tuple[bool | None, str | None, str | None, bool | None, bool | None]] = {
@@ -66,6 +96,8 @@ STATES: dict[int, tuple[bool | None, str | None, str | None, bool | None, bool |
     16: (False, "high winds", None, True, None),
     17: (None, None, None, None, None),  # not in a swarm
 }
+#: The Table 4 states with a danger condition (lightning, high winds or an adversary).
+DANGER_STATES: frozenset[int] = frozenset(s for s, row in STATES.items() if row[1] is not None)
 
 #: Table 5: action code -> name.
 ACTIONS: dict[int, str] = {
@@ -121,35 +153,48 @@ REWARDS: tuple[tuple[str, float], ...] = (
 )
 R_LOW, R_SEARCH, R_INSPECT, R_MOUNT, R_AVOID, R_ELSE = (r for _, r in REWARDS)
 
+
+class _ByLabel(EnumType):
+    """Enum lookup by §6.1's label too: ``PC["high winds"] is PC.HIGH_WINDS``."""
+
+    def __getitem__(cls, name: Any) -> Any:
+        return super().__getitem__(str(name).upper().replace(" ", "_"))
+
+
+class PC(IntEnum, metaclass=_ByLabel):
+    """Proximate causes (the ``pc`` column, §6.1; the table in the module docstring)."""
+
+    NONE = 0
+    LOW_ENERGY = 1
+    LIGHTNING = 2
+    HIGH_WINDS = 3
+    ADVERSARY = 4
+    TOWER = 5
+    EMF = 6
+    ALONE = 7
+
+
+#: The proximate causes that are a Table 4 danger.
+DANGER_PCS: tuple[PC, ...] = (PC.LIGHTNING, PC.HIGH_WINDS, PC.ADVERSARY)
+
 #: The "avoid hazards" actions and the hazard (pc code) each one avoids.  Report EMF
 #: avoids an EMF fault, which Table 4 has no state for; its danger is the pc code 6.
 AVOIDS: dict[int, tuple[int, ...]] = {
-    HIDE: (4,),
-    FLEE: (4,),
-    SHELTER: (3,),
-    DISMOUNT: (2,),
-    REPORT_EMF: (6,),
+    HIDE: (PC.ADVERSARY,),
+    FLEE: (PC.ADVERSARY,),
+    SHELTER: (PC.HIGH_WINDS,),
+    DISMOUNT: (PC.LIGHTNING,),
+    REPORT_EMF: (PC.EMF,),
 }
 #: Search and search rapid are both "search" for Table 6.
 SEARCHES = (SEARCH, SEARCH_RAPID)
 _IS_AVOID = np.zeros(len(ACTIONS), bool)
 _IS_AVOID[list(AVOIDS)] = True
 
-PC = {
-    "none": 0,
-    "low energy": 1,
-    "lightning": 2,
-    "high winds": 3,
-    "adversary": 4,
-    "tower": 5,
-    "emf": 6,
-    "alone": 7,
-}
-
 # Lookup: [low, mounted, danger(0 none, 1 lightning, 2 winds, 3 adversary), plenty, tower]
 _LUT = np.full((2, 2, 4, 2, 2), -1, dtype=np.int64)
 for _s, (_low, _danger, _sun, _mnt, _tower) in STATES.items():
-    if _s == 17:
+    if _s == State.ALONE:
         continue
     _d = {None: 0, "lightning": 1, "high winds": 2, "adversary": 3}[_danger]
     for _pl in (0, 1) if _sun is None else ((1,) if _sun == "plenty" else (0,)):
@@ -185,12 +230,13 @@ def states_of(
         np.asarray(plenty_sun, bool).astype(np.int64),
         np.asarray(tower, bool).astype(np.int64),
     ]
-    pc = np.where(danger == 1, 2, np.where(danger == 2, 3, np.where(danger == 3, 4, 0)))
+    pc = np.where(danger == 1, PC.LIGHTNING,
+                  np.where(danger == 2, PC.HIGH_WINDS, np.where(danger == 3, PC.ADVERSARY, PC.NONE)))
     quiet = danger == 0
     if emf is not None:
-        pc = np.where(quiet & np.asarray(emf, bool), 6, pc)
+        pc = np.where(quiet & np.asarray(emf, bool), PC.EMF, pc)
         quiet = quiet & ~np.asarray(emf, bool)
-    pc = np.where(quiet & low, 1, np.where(quiet & np.asarray(tower, bool), 5, pc))
+    pc = np.where(quiet & low, PC.LOW_ENERGY, np.where(quiet & np.asarray(tower, bool), PC.TOWER, pc))
     return s, pc
 
 
@@ -208,7 +254,7 @@ def state_of(
 ) -> tuple[int, int]:
     """Table 4 for one swarm (or a lone bot, ``in_swarm=False``): (state, pc)."""
     if not in_swarm:
-        return 17, PC["alone"]
+        return int(State.ALONE), int(PC.ALONE)
     s, pc = states_of(
         *(
             np.array([v])

@@ -169,3 +169,19 @@ def test_table_6_reward(low, action, effective, expected):
 def test_table_6_values():
     """Table 6's numbers, in its order."""
     assert [r for _, r in T.REWARDS] == [0.1, 0.5, 1.0, 1.0, 1.0, 0.0]
+
+
+def test_pc_is_an_intenum_looked_up_by_label():
+    """PC members are the §6.1 codes; PC["high winds"] is PC.HIGH_WINDS."""
+    assert T.PC["high winds"] is T.PC.HIGH_WINDS == 3
+    assert [int(p) for p in T.PC] == list(range(8))
+    assert T.DANGER_PCS == (T.PC.LIGHTNING, T.PC.HIGH_WINDS, T.PC.ADVERSARY)
+
+
+def test_danger_states_derive_from_table_4():
+    """DANGER_STATES are the Table 4 rows with a danger; analysis counts the same set."""
+    from analysis.metrics import DANGER_STATES
+
+    assert sorted(T.DANGER_STATES) == [4, 5, 6, 7, 8, 9, 14, 15, 16]
+    assert DANGER_STATES == T.DANGER_STATES
+    assert T.State.ALONE == 17 and len(T.State) == T.N_STATES
