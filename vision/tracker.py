@@ -32,6 +32,7 @@ import simpy
 import simpy.rt
 
 import learning
+from learning.episodes import draw_length, episode_lengths
 from learning.records import Manifest, write_ethogram
 from vision.cameras import Camera, open_camera, parse_source
 from vision.config import VisionConfig, parse_vision
@@ -256,8 +257,7 @@ class Tracker:
 
     def _episode_length(self) -> float:
         e = self.cfg.episode
-        n = int(math.floor((e.max_s - e.min_s) / e.step_s + 1e-9))
-        return e.min_s + e.step_s * int(self.rng_episodes.integers(n + 1))
+        return draw_length(episode_lengths(e.min_s, e.max_s, e.step_s), self.rng_episodes)  # §7
 
     # -- the loop -------------------------------------------------------------------------
     def _loop(self, env: simpy.Environment, duration: float, writer: _Writer):

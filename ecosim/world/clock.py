@@ -10,7 +10,6 @@ reached, then report it to agents", then adjust the swarms' (s, a).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -18,6 +17,7 @@ import simpy
 from simpy.events import URGENT
 
 from ecosim.scenario.schema import EpisodeRule
+from learning.episodes import draw_length, episode_lengths
 from learning.ethogram import Ethogram
 
 __all__ = ["EpisodeClock", "EpisodeRecord"]
@@ -77,8 +77,7 @@ class EpisodeClock:
         self.dt = dt
         self.rng = rng
         self.on_end = on_end
-        n = math.floor((rule.max - rule.min) / rule.step + 1e-9) + 1
-        self.lengths = rule.min + rule.step * np.arange(n)
+        self.lengths = episode_lengths(rule.min, rule.max, rule.step)  # §7
         self.index = 0
         self.start = 0.0
         env.process(self._run())
@@ -86,7 +85,7 @@ class EpisodeClock:
     def _run(self):
         start_tick = 0
         while True:
-            length = float(self.lengths[self.rng.integers(len(self.lengths))])
+            length = draw_length(self.lengths, self.rng)
             end_tick = max(start_tick + 1, round(start_tick + length / self.dt))
             end = end_tick * self.dt
             yield _Urgent(self.env, end - self.env.now)
