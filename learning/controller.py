@@ -38,6 +38,8 @@ __all__ = [
     "check_range",
     "make",
     "method_names",
+    "param_names",
+    "params_for",
     "recall",
     "register",
 ]
@@ -306,7 +308,7 @@ def make(
             with the list of known ones.
     """
     cls = method_class(name)
-    fields = {f.name for f in dataclasses.fields(cls.Params)}
+    fields = param_names(name)
     unknown = sorted(set(params) - fields)
     if unknown:
         raise ParameterError(
@@ -319,3 +321,16 @@ def make(
     return cls(p, rng=rng, agent=agent, decide_by_reward=decide_by_reward)
 
 
+def param_names(name: str) -> frozenset[str]:
+    """The hyperparameter names of method ``name`` (the fields of its ``Params``)."""
+    return frozenset(f.name for f in dataclasses.fields(method_class(name).Params))
+
+
+def params_for(name: str, params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """Split ``params`` into those method ``name`` takes and the sorted names it does not.
+
+    For switching method (``--method``): the file's parameters of another method are kept
+    where the new one has them, and the rest can be reported as dropped.
+    """
+    known = param_names(name)
+    return {k: v for k, v in params.items() if k in known}, sorted(set(params) - known)

@@ -8,7 +8,6 @@ parameters (one controller is built as a check).  Problems print as
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 import math
 import sys
@@ -17,7 +16,7 @@ from typing import Annotated, Any
 
 import typer
 
-import learning
+from learning.controller import params_for
 from ecosim.errors import ScenarioError
 from ecosim.run import Run, RunResult
 from ecosim.scenario import Scenario, check_controller, check_method, override
@@ -58,9 +57,7 @@ def prepare(
         changes["duration"] = duration
     if method is not None and method != scenario.controller.method:
         check_method(method, where="--method")
-        known = {f.name for f in dataclasses.fields(learning.method_class(method).Params)}
-        kept = {k: v for k, v in scenario.controller.params.items() if k in known}
-        dropped = sorted(set(scenario.controller.params) - known)
+        kept, dropped = params_for(method, scenario.controller.params)
         if dropped:
             print(f"note: --method {method} ignores the file's parameter(s) "
                   f"{', '.join(dropped)}", file=sys.stderr)

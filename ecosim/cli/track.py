@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import queue
 import sys
@@ -12,6 +11,7 @@ from typing import Annotated, Any
 import typer
 
 import learning
+from learning.controller import params_for
 from ecosim.errors import ScenarioError
 from ecosim.scenario import load_model, read_text
 from learning.records import new_run_dir
@@ -22,11 +22,6 @@ from vision.process import spawn_tracker
 __all__ = ["register", "track"]
 
 EXIT_STATUS = {"complete": 0, "failed": 1, "interrupted": 130}
-
-
-def _params_for(method: str, params: dict[str, Any]) -> dict[str, Any]:
-    fields = {f.name for f in dataclasses.fields(learning.method_class(method).Params)}
-    return {k: v for k, v in params.items() if k in fields}
 
 
 def _line(p: dict[str, Any]) -> str:
@@ -124,7 +119,7 @@ def track(
     if servo is not None:
         v["servo"]["port"] = servo
     if method is not None and method != v["method"]:
-        v["params"] = _params_for(method, v["params"])
+        v["params"], _ = params_for(method, v["params"])
         v["method"] = method
     if duration is not None:
         if duration <= 0:

@@ -13,7 +13,6 @@ discount for every method that has a ``gamma`` parameter.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -23,7 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from learning.controller import make, method_class, method_names
+from learning.controller import make, method_class, method_names, param_names, params_for
 from learning.problems import make_problem
 from learning.problems.base import Problem, greedy_policy, run_episode
 
@@ -85,8 +84,8 @@ def default_methods() -> list[str]:
 
 def method_params(name: str, problem: Problem) -> dict[str, Any]:
     """The parameters ``name`` runs with on ``problem`` (see the module docstring)."""
-    fields = {f.name for f in dataclasses.fields(method_class(name).Params)}
-    params = {k: v for k, v in BENCH_PARAMS.get(name, {}).items() if k in fields}
+    fields = param_names(name)
+    params, _ = params_for(name, BENCH_PARAMS.get(name, {}))
     if "gamma" in fields:
         params["gamma"] = problem.gamma
     return params
