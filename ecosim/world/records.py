@@ -1,0 +1,283 @@
+"""What the world records for pictures: trajectory samples and the event log.
+
+Two parts, each with its own small interface, so that a hook in the world is one call:
+
+* :class:`EventLog` -- ``events.emit(kind, t, x=None, y=None, **fields)`` adds one row
+  (or one row per element when ``x``/``y``/a field is an array) to ``events.parquet``.
+  :data:`EVENT_KINDS` lists every kind and the fields it carries; an unknown kind or
+  field is a programming error (``ValueError``), so a typo never writes a silent column.
+* :class:`TrajectorySampler` -- a SimPy process that samples every bot and adversary
+  every ``interval`` seconds (long format, one row per body per sample) with what a
+  picture needs: position, support, swarm, leader flag, charge, Table 4 state and the
+  last action; for adversaries, their kind.
+
+Both hand out what they hold as a pyarrow table and forget it (``take()``), so the run
+writes them in pieces (memory stays flat) with the same atomic rules as the ethograms.
+The columns are documented in docs/ecosystem.md ("What a run records").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pyarrow as pa
+import simpy
+
+from ecosim.world.bots import RECHARGE, SHUTDOWN, SUPPORT_NAMES
+
+if TYPE_CHECKING:
+    from ecosim.world.adversaries import Adversaries
+    from ecosim.world.bots import Bots
+    from ecosim.world.swarms import SwarmRegistry
+
+__all__ = [
+    "EVENTS",
+    "EVENT_COLUMNS",
+    "EVENT_KINDS",
+    "LONE_STATE",
+    "TRAJECTORY_SCHEMA",
+    "EventLog",
+    "TrajectorySampler",
+]
+
+EVENTS = "events.parquet"
+LONE_STATE = 17  # Table 4: not in a swarm
+
+#: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
+EVENT_COLUMNS: dict[str, pa.DataType] = {
+    "bot": pa.int64(),  # bot uid (the trajectory's id)
+    "swarm": pa.int64(),  # swarm id (the trajectory's swarm, the ethogram's swarm)
+    "other": pa.int64(),  # the other swarm (merged into), or the previous leader uid
+    "leader": pa.int64(),  # leader uid
+    "size": pa.int32(),  # members
+    "tower": pa.int32(),  # tower index (in the order of the scenario's lines)
+    "fault": pa.int32(),  # EMF fault id
+    "adversary": pa.int32(),  # adversary index (the trajectory's id for adversaries)
+    "victims": pa.int32(),  # bots hurt
+    "killed": pa.int32(),  # bots destroyed
+    "dismounted": pa.int32(),  # swarms forced off their wire
+    "episode": pa.int32(),
+    "steps": pa.int32(),  # decision steps observed in the episode
+    "reward": pa.float64(),  # sum of their rewards
+    "cause": pa.string(),  # cause of death: adversary, lightning, wind, dormant
+}
+
+#: kind -> the fields it carries (besides t, and x, y where it has a position).
+EVENT_KINDS: dict[str, tuple[str, ...]] = {
+    "storm_start": (),
+    "storm_end": (),
+    "strike": ("victims", "killed", "dismounted"),
+    "emf_fault": ("fault",),
+    "emf_reported": ("fault", "swarm"),
+    "emf_end": ("fault",),
+    "attack": ("adversary", "victims", "killed"),
+    "death": ("bot", "cause", "swarm"),
+    "arrival": ("bot",),
+    "swarm_formed": ("swarm", "size", "leader"),
+    "swarm_merged": ("swarm", "other", "size"),
+    "swarm_dispersed": ("swarm", "size"),
+    "swarm_dissolved": ("swarm", "size"),
+    "leader_change": ("swarm", "leader", "other"),
+    "inspection": ("tower", "swarm"),
+    "mount": ("swarm", "tower", "size"),
+    "dismount": ("swarm", "size"),
+    "blown_off": ("bot", "swarm"),
+    "episode_end": ("episode", "steps", "reward"),
+}
+
+_BASE = {"t": pa.float64(), "kind": pa.string(), "x": pa.float32(), "y": pa.float32()}
+EVENT_SCHEMA = pa.schema([*_BASE.items(), *EVENT_COLUMNS.items()])
+
+#: The trajectory's columns: the first seven are those of earlier runs.
+TRAJECTORY_SCHEMA = pa.schema([
+    ("t", pa.float64()),
+    ("kind", pa.string()),  # "bot" or the adversary population's kind
+    ("id", pa.int32()),  # bot uid / adversary index
+    ("x", pa.float32()),
+    ("y", pa.float32()),
+    ("z", pa.float32()),
+    ("support", pa.string()),  # ground / tower / wire (adversaries: ground)
+    ("swarm", pa.int32()),  # null: not in a swarm (and for adversaries)
+    ("leader", pa.bool_()),  # null for adversaries
+    ("charge", pa.float32()),  # null for adversaries
+    ("state", pa.int8()),  # Table 4 state in force (17 lone); null: not decided yet
+    ("action", pa.int8()),  # Table 5 action in force; null: not decided yet
+    ("dormant", pa.bool_()),  # shut down; null for adversaries
+])
+
+
+class EventLog:
+    """Rows of ``events.parquet``, kept until :meth:`take`.
+
+    Args:
+        clock: returns the simulated time now (for :meth:`now`).
+    """
+
+    def __init__(self, clock: Callable[[], float] = lambda: 0.0) -> None:
+        self._rows: list[tuple[str, float, Any, Any, dict[str, Any]]] = []
+        self._clock = clock
+        self.count = 0
+
+    def now(self) -> float:
+        """Simulated time now (for parts that do not hold the environment)."""
+        return float(self._clock())
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def emit(self, kind: str, t: float, x: Any = None, y: Any = None, **fields: Any) -> None:
+        """Record an event of ``kind`` at time ``t`` (at ``(x, y)`` if it has a position).
+
+        Arrays (``x``, ``y`` or any field) make one row per element; scalars are repeated.
+
+        Raises:
+            ValueError: an unknown kind, or a field the kind does not carry.
+        """
+        allowed = EVENT_KINDS.get(kind)
+        if allowed is None:
+            raise ValueError(f"unknown event kind {kind!r} (known: {', '.join(EVENT_KINDS)})")
+        extra = set(fields) - set(allowed)
+        if extra:
+            raise ValueError(f"event {kind!r} has no field(s) {sorted(extra)} (it has {allowed})")
+        self._rows.append((kind, float(t), x, y, fields))
+
+    def take(self) -> pa.Table:
+        """The rows so far as a table (schema :data:`EVENT_SCHEMA`); then forget them."""
+        rows, self._rows = self._rows, []
+        cols: dict[str, list] = {name: [] for name in EVENT_SCHEMA.names}
+        for kind, t, x, y, fields in rows:
+            n = _length(x, y, *fields.values())
+            cols["kind"].extend([kind] * n)
+            cols["t"].extend([t] * n)
+            cols["x"].extend(_spread(x, n))
+            cols["y"].extend(_spread(y, n))
+            for name in EVENT_COLUMNS:
+                cols[name].extend(_spread(fields.get(name), n))
+        self.count += len(cols["t"])
+        return pa.table({k: pa.array(v, type=EVENT_SCHEMA.field(k).type) for k, v in cols.items()},
+                        schema=EVENT_SCHEMA)
+
+
+def _length(*values: Any) -> int:
+    n = 1
+    for v in values:
+        if isinstance(v, (np.ndarray, list, tuple)):
+            n = len(v)
+    return n
+
+
+def _spread(v: Any, n: int) -> list:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return list(v)
+    if isinstance(v, np.generic):
+        v = v.item()
+    return [v] * n
+
+
+class TrajectorySampler:
+    """Samples bots and adversaries every ``interval`` seconds (a SimPy process).
+
+    Args:
+        env: the simulation environment.
+        bots, registry, adversaries: the parts sampled.
+        interval: seconds between samples (> 0).
+
+    The swarm's Table 4 state and action come from :meth:`decided`, called by the
+    decision step; a lone bot is in state 17 and its action is its rule's (recharge,
+    search, or shut down when dormant).
+    """
+
+    def __init__(self, env: simpy.Environment, bots: Bots, registry: SwarmRegistry,
+                 adversaries: Adversaries, interval: float) -> None:
+        self.env = env
+        self.bots = bots
+        self.registry = registry
+        self.adversaries = adversaries
+        self.interval = float(interval)
+        self.kinds = ["bot", *adversaries.kinds]
+        self._state = np.full(64, -1, np.int8)  # by swarm id
+        self._action = np.full(64, -1, np.int8)
+        self._chunks: list[pa.Table] = []
+        env.process(self._run())
+
+    def decided(self, swarm_ids: np.ndarray, s: np.ndarray, a: np.ndarray) -> None:
+        """The swarms ``swarm_ids`` are in states ``s`` and chose actions ``a``."""
+        swarm_ids = np.asarray(swarm_ids, np.int64)
+        if not len(swarm_ids):
+            return
+        top = int(swarm_ids.max())
+        if top >= len(self._state):
+            grow = max(top + 1, 2 * len(self._state)) - len(self._state)
+            self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])
+            self._action = np.concatenate([self._action, np.full(grow, -1, np.int8)])
+        self._state[swarm_ids] = s
+        self._action[swarm_ids] = a
+
+    def _run(self):
+        k = 0
+        while True:
+            self.sample(float(self.env.now))
+            k += 1
+            yield self.env.timeout(k * self.interval - self.env.now)
+
+    def sample(self, t: float) -> None:
+        """Record every living bot and every adversary at time ``t``."""
+        b, a = self.bots, self.adversaries
+        i = np.flatnonzero(b.alive)
+        n = len(i)
+        sw = b.swarm[i]
+        member = sw >= 0
+        leaders = np.fromiter((s.leader for s in self.registry.swarms.values()), np.int64)
+        is_leader = np.zeros(b.n, bool)
+        is_leader[leaders[leaders >= 0]] = True
+        known = np.where(member, np.minimum(sw, len(self._state) - 1), 0)
+        fresh = member & (sw < len(self._state))
+        state = np.where(fresh, self._state[known], -1).astype(np.int8)
+        action = np.where(fresh, self._action[known], -1).astype(np.int8)
+        dormant = b.dormant[i]
+        lone_action = np.where(dormant, 2, np.where(b.activity[i] == RECHARGE, 1, 3))
+        lone_action = np.where(b.activity[i] == SHUTDOWN, 2, lone_action)
+        state = np.where(member, state, LONE_STATE).astype(np.int8)
+        action = np.where(member, action, lone_action).astype(np.int8)
+        m = a.n
+        ids = np.concatenate([b.uid[i], np.arange(m)]).astype(np.int32)
+        kind = np.concatenate([np.zeros(n, np.int32), 1 + a.pop.astype(np.int32)])
+        support = np.concatenate([b.support[i].astype(np.int32), np.zeros(m, np.int32)])
+        undecided = state < 0
+        adv = np.ones(m, bool)
+        table = pa.table({
+            "t": pa.array(np.full(n + m, t)),
+            "kind": pa.DictionaryArray.from_arrays(pa.array(kind), pa.array(self.kinds))
+            .cast(pa.string()),
+            "id": pa.array(ids),
+            "x": pa.array(np.concatenate([b.x[i], a.x]).astype(np.float32)),
+            "y": pa.array(np.concatenate([b.y[i], a.y]).astype(np.float32)),
+            "z": pa.array(np.concatenate([b.z[i], np.zeros(m)]).astype(np.float32)),
+            "support": pa.DictionaryArray.from_arrays(pa.array(support),
+                                                      pa.array(list(SUPPORT_NAMES)))
+            .cast(pa.string()),
+            "swarm": pa.array(np.concatenate([sw, np.zeros(m)]).astype(np.int32),
+                              mask=np.concatenate([~member, adv])),
+            "leader": pa.array(np.concatenate([is_leader[i], np.zeros(m, bool)]),
+                               mask=np.concatenate([np.zeros(n, bool), adv])),
+            "charge": pa.array(np.concatenate([b.charge[i], np.zeros(m)]).astype(np.float32),
+                               mask=np.concatenate([np.zeros(n, bool), adv])),
+            "state": pa.array(np.concatenate([state, np.zeros(m, np.int8)]),
+                              mask=np.concatenate([undecided, adv])),
+            "action": pa.array(np.concatenate([action, np.zeros(m, np.int8)]),
+                               mask=np.concatenate([undecided, adv])),
+            "dormant": pa.array(np.concatenate([dormant, np.zeros(m, bool)]),
+                                mask=np.concatenate([np.zeros(n, bool), adv])),
+        }, schema=TRAJECTORY_SCHEMA)
+        self._chunks.append(table)
+
+    def take(self) -> pa.Table:
+        """The samples so far as one table; then forget them."""
+        chunks, self._chunks = self._chunks, []
+        if not chunks:
+            return TRAJECTORY_SCHEMA.empty_table()
+        return pa.concat_tables(chunks).combine_chunks()
