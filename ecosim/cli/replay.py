@@ -30,17 +30,19 @@ def replay(
         help="Write one self-contained HTML page (default: RUN_DIR/replay.html when no "
              "--video is given).")] = None,
     speed: Annotated[float, typer.Option(
-        min=0.0, min_open=True, help="Simulated seconds per second of video.")] = 10.0,
+        help="Simulated seconds per second of video (> 0).")] = 10.0,
     start: Annotated[float | None, typer.Option(
         "--from", help="Start at this simulated time (s; default: the first sample).")] = None,
     stop: Annotated[float | None, typer.Option(
         "--to", help="End at this simulated time (s; default: the last sample).")] = None,
-    fps: Annotated[float, typer.Option(min=0.0, min_open=True,
-                                       help="Video frames per second.")] = 20.0,
+    fps: Annotated[float, typer.Option(help="Video frames per second (> 0).")] = 20.0,
     summary: Annotated[Path | None, typer.Option(
         help="Also draw the run's summary picture to this PNG file.")] = None,
 ) -> None:
     """Replay a run: video and/or an HTML page drawn from its trajectory and events."""
+    for name, value in (("--speed", speed), ("--fps", fps)):
+        if not value > 0 or value == float("inf"):
+            raise ReplayError(f"{name} must be a positive number (got {value:g})")
     if start is not None and stop is not None and start > stop:
         raise ReplayError(f"--from {start:g} is after --to {stop:g}")
     t0 = time.perf_counter()

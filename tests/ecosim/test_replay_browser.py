@@ -1,0 +1,143 @@
+"""The replay page in a real headless Chromium: play, slider, a bot's readout, a screenshot.
+
+Chromium is Debian's ``chromium`` (``/usr/bin/chromium``), driven by Playwright for Python
+with ``executable_path`` (Playwright's own browser downloads are never used).  Without a
+browser the tests skip with the reason, except under CI (``CI=true``), where they fail.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecosim.replay import Viewport, load, write_html
+from ecosim.replay.style import swarm_colour
+from tests.ecosim import replay_fixtures as fx
+
+pytestmark = pytest.mark.slow
+
+
+def _chromium() -> str:
+    exe = os.environ.get("ECOSIM_CHROMIUM") or shutil.which("chromium") or (
+        "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        exe, why = None, "playwright (the test extra) is not installed"
+    else:
+        why = "no Chromium found (apt-get install chromium, or set ECOSIM_CHROMIUM)"
+    if exe is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"browser test cannot run under CI: {why}")
+        pytest.skip(why)
+    return exe
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    exe = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    root = tmp_path_factory.mktemp("browser")
+    run = fx.write_run(root / "run")
+    path = root / "replay.html"
+    write_html(load(run), path)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=exe, headless=True,
+                                    args=["--no-sandbox", "--disable-gpu"])
+        pg = browser.new_page(viewport={"width": 1100, "height": 900})
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.on("request", lambda r: errors.append(f"request {r.url}")
+              if not r.url.startswith(("file:", "data:")) else None)
+        pg.goto(path.as_uri())
+        pg.wait_for_function("window.replayReady === true", timeout=15000)
+        yield pg, errors
+        browser.close()
+
+
+def _seek(pg, t: float) -> None:
+    pg.locator("#time").evaluate(
+        "(el, t) => { el.value = String(t); el.dispatchEvent(new Event('input')); }", t)
+
+
+def test_page_loads_without_errors_or_network(page) -> None:
+    """The page draws its first frame from the file system with no script error and no request."""
+    pg, errors = page
+    assert errors == []
+    assert pg.evaluate("window.replay.state.frames") >= 1
+
+
+def test_play_advances_time_and_pause_stops_it(page) -> None:
+    """Pressing play moves the clock and the slider; pressing it again pauses."""
+    pg, _ = page
+    _seek(pg, 0.0)
+    pg.click("#play")
+    pg.wait_for_function("window.replay.state.t > 1.0", timeout=10000)
+    pg.click("#play")
+    t1 = pg.evaluate("window.replay.state.t")
+    assert not pg.evaluate("window.replay.state.playing")
+    pg.wait_for_timeout(300)
+    assert pg.evaluate("window.replay.state.t") == t1
+    assert float(pg.input_value("#time")) == pytest.approx(t1)
+    assert pg.text_content("#clock") == f"t = {t1:.1f} s"
+
+
+def test_readout_of_a_bot_matches_the_records(page) -> None:
+    """After moving the slider to t, hovering the wire bot reads out what the records say."""
+    pg, _ = page
+    rec = load(_tmp_run())
+    t = 12.0
+    _seek(pg, t)
+    bot = rec.bot_at(fx.WIRE_BOT, t)
+    c, r = (float(q) for q in Viewport(rec.world.width, rec.world.height).px(bot["x"], bot["y"]))
+    box = pg.locator("#view").bounding_box()
+    pg.mouse.move(box["x"] + c, box["y"] + r)
+    pg.wait_for_function("document.getElementById('readout').dataset.bot === '1'", timeout=5000)
+    data = pg.locator("#readout").evaluate("(el) => ({...el.dataset})")
+    assert int(data["swarm"]) == bot["swarm"] == 3
+    assert int(data["state"]) == bot["state"] and int(data["action"]) == bot["action"]
+    assert float(data["charge"]) == pytest.approx(bot["charge"], abs=0.005)
+    assert float(data["t"]) == pytest.approx(t)
+    text = pg.text_content("#readout")
+    assert "bot 1 · swarm 3 (leader)" in text and "action 3 search" in text and "wire" in text
+    # moving the slider keeps the readout on the same bot, at the new time
+    _seek(pg, 40.0)
+    later = rec.bot_at(fx.WIRE_BOT, 40.0)
+    assert pg.locator("#readout").evaluate("(el) => el.dataset.t") == "40"
+    assert later["x"] == pytest.approx(400.0)
+
+
+def test_click_tracks_the_swarm_and_screenshot_is_not_blank(page) -> None:
+    """Clicking a bot selects its swarm's track; the canvas shows the swarm colour at the bot."""
+    pg, _ = page
+    from PIL import Image
+
+    rec = load(_tmp_run())
+    t = 12.0
+    _seek(pg, t)
+    bot = rec.bot_at(fx.WIRE_BOT, t)
+    c, r = (int(q) for q in Viewport(rec.world.width, rec.world.height).px(bot["x"], bot["y"]))
+    box = pg.locator("#view").bounding_box()
+    pg.mouse.click(box["x"] + c, box["y"] + r)
+    assert pg.input_value("#track") == "3"
+    shot = np.asarray(Image.open(io.BytesIO(pg.locator("#view").screenshot())).convert("RGB"))
+    assert shot.shape[:2] == (720, 960)
+    assert shot.std() > 10 and len(np.unique(shot.reshape(-1, 3), axis=0)) > 50
+    assert np.abs(shot[r, c].astype(int) - np.array(swarm_colour(3))).max() <= 8
+
+
+_RUN: list[Path] = []
+
+
+def _tmp_run() -> Path:
+    if not _RUN:
+        import tempfile
+
+        _RUN.append(fx.write_run(Path(tempfile.mkdtemp(prefix="ecosim-replay-")) / "run"))
+    return _RUN[0]
