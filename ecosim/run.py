@@ -6,7 +6,10 @@ A :class:`Run` drives a :class:`ecosim.world.Simulation` and records what it doe
       manifest.json            scenario text and resolved values, seed, rng streams, method,
                                params, versions, start/end, status, counts, timings
       ethograms/episode-000000.parquet   one per finished episode (all swarms stacked)
-      trajectories.parquet     sampled positions of bots and adversaries
+      trajectories.parquet     sampled bots and adversaries (position, support, swarm,
+                               leader, charge, state, action; adversaries' kind)
+      events.parquet           one row per event (storms, strikes, faults, attacks,
+                               deaths, swarm changes, inspections, ...)
 
 Everything is written atomically (``learning.records``), so a run stopped at any moment
 leaves only whole files; the writing itself happens in a helper process
@@ -40,9 +43,11 @@ from ecosim.scenario import Scenario
 from learning.ethogram import Ethogram
 from learning.records import ETHOGRAM_DIR, Manifest, new_run_dir
 
-__all__ = ["TRAJECTORIES", "Companion", "EpisodeSummary", "Run", "RunResult", "make_run_dir"]
+__all__ = ["EVENTS", "TRAJECTORIES", "Companion", "EpisodeSummary", "Run", "RunResult",
+           "make_run_dir"]
 
 TRAJECTORIES = "trajectories.parquet"
+EVENTS = "events.parquet"
 #: Simulated seconds between trajectory chunks handed to the writer (memory stays flat).
 TRAJECTORY_CHUNK = 30.0
 
@@ -209,6 +214,7 @@ class Run:
         self._sim_time = 0.0
         self._next_traj = TRAJECTORY_CHUNK
         self._take_trajectory: Callable[[], pa.Table] | None = None
+        self._take_events: Callable[[], pa.Table] | None = None
         self.run_dir: Path | None = None
 
     # -- metadata --------------------------------------------------------------------
@@ -260,10 +266,13 @@ class Run:
                 self._write(summary.index, table, meta)
         self._write_time += time.perf_counter() - t0
         self._write_cpu += time.thread_time() - c0
-        if self._take_trajectory is not None and summary.end >= self._next_traj:
+        if (self._take_trajectory or self._take_events) and summary.end >= self._next_traj:
             t0 = time.perf_counter()
             self._next_traj = summary.end + TRAJECTORY_CHUNK
-            self._writer.trajectory(self._take_trajectory())
+            if self._take_trajectory is not None:
+                self._writer.trajectory(self._take_trajectory())
+            if self._take_events is not None:
+                self._writer.events(self._take_events())
             self._traj_time += time.perf_counter() - t0
         self._episodes.append(summary)
         if self.on_episode_hook is not None:
@@ -320,7 +329,8 @@ class Run:
             params=sc.controller.params,
             rng_streams={k: list(v) for k, v in getattr(sim, "rng_streams", {}).items()},
             argv=self.argv,
-            files={"ethograms": ETHOGRAM_DIR, "trajectories": TRAJECTORIES},
+            files={"ethograms": ETHOGRAM_DIR, "trajectories": TRAJECTORIES,
+                   **({"events": EVENTS} if sc.output.events else {})},
         )
         status, reason, tb = "complete", None, None
         companions: dict[str, Companion] = {}
@@ -329,6 +339,7 @@ class Run:
         self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
         keep_traj = sc.output.trajectory_interval > 0
         self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
+        self._take_events = getattr(sim, "take_events", None) if sc.output.events else None
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             for name, start in self.companion_starters.items():
@@ -389,6 +400,8 @@ class Run:
             if keep_traj:
                 last = self._take_trajectory() if self._take_trajectory else sim.trajectory()
                 self._writer.trajectory(last, force=True)
+            if self._take_events is not None:
+                self._writer.events(self._take_events(), force=True)
         except Exception as exc:  # noqa: BLE001 - the ethograms already sent stay valid
             try:
                 self._writer.close()

@@ -13,7 +13,7 @@ send buffer is raised (to 4 MB where the kernel allows) so that a writer starved
 moment does not stop the simulation.  The pipe's buffer bounds what is in flight, so memory stays flat
 if the disk is slow: the simulation waits instead.
 
-The trajectory is one Parquet file built row group by row group into a temporary file,
+The trajectory (and ``events.parquet`` likewise) is one Parquet file built row group by row group into a temporary file,
 closed, fsynced and renamed at the end, so memory does not grow with the length of the
 run and a reader never sees it half-written.  The child ignores SIGINT (Ctrl-C reaches the
 whole process group): the runner decides when to stop and the child finishes the files it
@@ -79,6 +79,7 @@ class RunWriter:
         self.files = 0
         self.trajectory_rows = 0
         self._sent_traj = 0
+        self._sent_events = 0
         self._error: str | None = None
         self._conn, child = _context().Pipe()
         _grow_send_buffer(self._conn)
@@ -103,6 +104,15 @@ class RunWriter:
         if table.num_rows or (force and self._sent_traj == 0):
             self._send(("trajectory", table))
             self._sent_traj += table.num_rows
+
+    def events(self, table: pa.Table, *, force: bool = False) -> None:
+        """Send a chunk of event rows (appended to ``events.parquet`` as a row group).
+
+        Empty chunks are skipped unless ``force`` and nothing was sent yet.
+        """
+        if table.num_rows or (force and self._sent_events == 0):
+            self._send(("events", table))
+            self._sent_events += table.num_rows + 1
 
     def close(self, *, timeout: float | None = None) -> None:
         """Let the writer finish everything sent, close the trajectory file, and stop it.
@@ -206,9 +216,11 @@ class _Trajectory:
 class _Sink:
     """What the writer does with each message, wherever it runs."""
 
-    def __init__(self, run_dir: str | Path, traj_name: str, traj_meta: dict[str, Any]) -> None:
+    def __init__(self, run_dir: str | Path, traj_name: str, traj_meta: dict[str, Any],
+                 events_name: str = "events.parquet") -> None:
         self.root = Path(run_dir)
         self.traj = _Trajectory(self.root, traj_name, traj_meta)
+        self.events_file = _Trajectory(self.root, events_name, traj_meta)
         self.files = 0
         self.busy = 0.0
 
@@ -224,9 +236,15 @@ class _Sink:
         self.traj.append(table)
         self.busy += time.perf_counter() - t0
 
+    def events(self, table: pa.Table) -> None:
+        t0 = time.perf_counter()
+        self.events_file.append(table)
+        self.busy += time.perf_counter() - t0
+
     def finish(self) -> None:
         t0 = time.perf_counter()
         self.traj.finish()
+        self.events_file.finish()
         self.busy += time.perf_counter() - t0
 
 
@@ -237,6 +255,7 @@ class InlineWriter:
                  trajectory_metadata: dict[str, Any] | None = None) -> None:
         self._sink = _Sink(run_dir, trajectory_name, trajectory_metadata or {})
         self._sent_traj = 0
+        self._sent_events = 0
         self.cpu_time = 0.0  # no separate process: its CPU is the run's own
 
     @property
@@ -265,8 +284,14 @@ class InlineWriter:
             self._sink.trajectory(table)
             self._sent_traj += table.num_rows
 
+    def events(self, table: pa.Table, *, force: bool = False) -> None:
+        """Append a chunk of event rows (see :meth:`RunWriter.events`)."""
+        if table.num_rows or (force and self._sent_events == 0):
+            self._sink.events(table)
+            self._sent_events += table.num_rows + 1
+
     def close(self, *, timeout: float | None = None) -> None:
-        """Close the trajectory file."""
+        """Close the trajectory and events files."""
         try:
             self._sink.finish()
         except Exception as exc:  # noqa: BLE001
@@ -311,6 +336,8 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
             if msg[0] == "ethogram":
                 _, episode, payload, metadata = msg
                 sink.ethogram(episode, payload, metadata)
+            elif msg[0] == "events":
+                sink.events(msg[1])
             else:
                 sink.trajectory(msg[1])
         except Exception as exc:  # noqa: BLE001 - reported to the runner, which fails the run

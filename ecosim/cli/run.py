@@ -209,8 +209,11 @@ def run(
     method: Annotated[str | None, typer.Option(
         help="Learning method, any name learning.make knows.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    no_plots: Annotated[bool, typer.Option(
+        "--no-plots", help="Do not draw RUN/summary.png at the end.")] = False,
 ) -> None:
-    """Run a scenario: one Parquet ethogram per episode, trajectories and a manifest."""
+    """Run a scenario: one Parquet ethogram per episode, trajectories, events, a manifest
+    and a summary picture (summary.png)."""
     try:
         scenario, text = prepare(file, seed=seed, duration=duration, method=method)
     except ScenarioError as exc:
@@ -222,11 +225,23 @@ def run(
             result = runner.execute(on_progress=bar)
     else:
         result = runner.execute()
+    if not no_plots:
+        _summary_picture(result.run_dir)
     print(summary(result, scenario))
     if result.status == "failed":
         print(f"error: run failed: {result.reason} (traceback in {result.run_dir}/manifest.json)",
               file=sys.stderr)
     raise typer.Exit(EXIT_STATUS[result.status])
+
+
+def _summary_picture(run_dir: Path) -> None:
+    """Draw RUN/summary.png; a failure is a warning (the run's files are what matter)."""
+    from ecosim.replay.summary import write_summary
+
+    try:
+        write_summary(run_dir)
+    except Exception as exc:  # noqa: BLE001 - never fail a finished run over its picture
+        print(f"warning: summary.png not drawn: {type(exc).__name__}: {exc}", file=sys.stderr)
 
 
 def validate(

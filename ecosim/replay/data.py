@@ -23,12 +23,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ecosim.world.records import EVENTS, EVENT_SCHEMA, TRAJECTORY_SCHEMA
+from ecosim.run import EVENTS, TRAJECTORIES
+from ecosim.world.records import EVENT_SCHEMA, TRAJECTORY_SCHEMA
 from learning.errors import EcosimError
 
 __all__ = ["ReplayError", "RunRecords", "WorldView", "load"]
 
-TRAJECTORIES = "trajectories.parquet"
 MANIFEST = "manifest.json"
 SUPPORTS = ("ground", "tower", "wire")
 

@@ -17,8 +17,8 @@ import numpy as np
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
-from ecosim.replay.data import TRAJECTORIES, WorldView
-from ecosim.world.records import EVENTS
+from ecosim.replay.data import WorldView
+from ecosim.run import EVENTS, TRAJECTORIES
 
 __all__ = ["SUMMARY", "write_summary"]
 

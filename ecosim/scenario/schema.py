@@ -237,6 +237,7 @@ class Output(Section):
     dir: str = Field("runs", description="Parent folder of run directories.")
     ethograms: bool = Field(True, description="Write one Parquet ethogram per episode.")
     trajectory_interval: float = Field(1.0, ge=0, description="Sample bot and adversary positions this often (s); 0 disables.")
+    events: bool = Field(True, description="Write events.parquet: storms, strikes, faults, attacks, deaths, swarm changes, inspections (docs/ecosystem.md).")
 
 
 class Scenario(Section):

@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from ecosim.scenario.schema import Adversaries as AdversaryConfig
 from ecosim.world.bots import GROUND, Bots
 from ecosim.world.geometry import Geometry
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["Adversaries"]
 
@@ -46,6 +47,7 @@ class Adversaries:
         rng: np.random.Generator,
         dt: float,
     ) -> None:
+        self.events = NULL_LOG
         self.env = env
         self.geometry = geometry
         self.bots = bots
@@ -138,6 +140,8 @@ class Adversaries:
             self.attacks += 1
             self.bots.drain(victims, self.attack_drain[a])
             killed = victims[self.rng.random(len(victims)) < self.kill_chance[a]]
+            self.events.emit("attack", t, self.x[a], self.y[a], adversary=a,
+                             victims=len(victims), killed=len(killed))
             self.bots.kill(killed, "adversary")
 
     def nearest(self, x: np.ndarray, y: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:

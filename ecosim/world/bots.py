@@ -35,6 +35,7 @@ import numpy as np
 
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.geometry import Geometry
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["GROUND", "IDLE", "MOVE", "RAPID", "RECHARGE", "SHUTDOWN", "TOWER", "WIRE", "Bots"]
 
@@ -55,6 +56,7 @@ class Bots:
 
     def __init__(self, cfg: BotsConfig, geometry: Geometry, rng: np.random.Generator) -> None:
         n = cfg.count
+        self.events = NULL_LOG
         self.cfg = cfg
         self.geometry = geometry
         self.rng = rng
@@ -115,6 +117,8 @@ class Bots:
             return
         self.alive[idx] = False
         self.lost[cause] += len(idx)
+        self.events.emit("death", self.events.now(), self.x[idx], self.y[idx], bot=self.uid[idx],
+                         cause=cause, swarm=self.swarm[idx])
 
     def add(self, k: int, t: float) -> np.ndarray:
         """``k`` new bots born at ``t`` (placed as at the start); returns their slots.
@@ -146,6 +150,7 @@ class Bots:
         self.uid[free] = np.arange(self.next_uid, self.next_uid + k)
         self.next_uid += k
         self.arrived += k
+        self.events.emit("arrival", t, self.x[free], self.y[free], bot=self.uid[free])
         return free
 
     def _grow(self, extra: int) -> None:

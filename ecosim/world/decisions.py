@@ -157,6 +157,7 @@ def decide(sim: Simulation, swarms: list[Swarm]) -> None:
             t,
             {"swarm": sw.id, "leader": leader_uid[i], "size": sizes[i], "charge": charges[i]},
         ]
+    sim.sampler.decided(np.fromiter((sw.id for sw in swarms), np.int64, k), p.s, acts)
     effective = _apply(sim, p, acts)
     # energy is spent in the world tick after this; rewards use the charge after the step
     sim.after_energy.append((p, acts, effective))
@@ -202,11 +203,13 @@ def _apply(sim: Simulation, p: Perception, acts: np.ndarray) -> np.ndarray:
         j, first = np.unique(j, return_index=True)
         insp = insp[first]
         sim.towers.inspect(j, t)
+        sim.events.emit("inspection", t, g.tx[j], g.ty[j], tower=j,
+                        swarm=np.array([p.swarms[i].id for i in insp.tolist()]))
         effective[insp] = True
     # report EMF
     rep = np.flatnonzero((acts == T.REPORT_EMF) & (p.emf >= 0))
     if len(rep):
-        sim.emf.report(p.emf[rep])
+        sim.emf.report(p.emf[rep], by=np.array([p.swarms[i].id for i in rep.tolist()]))
         effective[rep] = True
     _move(sim, p, acts, needs)
     # mount / dismount start a climb; the swarm is busy until it ends.  A mount succeeds

@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Emf, Lightning
 from ecosim.world.geometry import Geometry
+from ecosim.world.records import NULL_LOG
 from ecosim.world.weather import Weather
 
 __all__ = ["EmfFaults", "LightningStrikes"]
@@ -113,6 +114,7 @@ class EmfFaults:
     def __init__(
         self, env: simpy.Environment, cfg: Emf, geometry: Geometry, rng: np.random.Generator
     ) -> None:
+        self.events = NULL_LOG
         self.env = env
         self.cfg = cfg
         self.geometry = geometry
@@ -139,11 +141,13 @@ class EmfFaults:
             self.y = np.append(self.y, y)
             self.reported = np.append(self.reported, False)
             self._ids = np.append(self._ids, fid)
+            self.events.emit("emf_fault", self.env.now, x[0], y[0], fault=fid)
             self.env.process(self._clear(fid, self.rng.exponential(self.cfg.duration)))
 
     def _clear(self, fid: int, after: float):
         yield self.env.timeout(after)
         keep = self._ids != fid
+        self.events.emit("emf_end", self.env.now, self.x[~keep], self.y[~keep], fault=fid)
         self.x, self.y, self.reported, self._ids = (
             self.x[keep],
             self.y[keep],
@@ -165,9 +169,12 @@ class EmfFaults:
         out[hit] = open_[j[hit]]
         return out
 
-    def report(self, idx: np.ndarray) -> None:
-        """Mark faults reported (duplicates counted once)."""
-        idx = np.unique(np.asarray(idx, np.int64))
+    def report(self, idx: np.ndarray, by: np.ndarray | None = None) -> None:
+        """Mark faults reported (duplicates counted once; ``by``: the reporting swarms)."""
+        idx, first = np.unique(np.asarray(idx, np.int64), return_index=True)
         new = idx[~self.reported[idx]]
+        swarms = -1 if by is None else np.asarray(by)[first][~self.reported[idx]]
+        self.events.emit("emf_reported", self.env.now, self.x[new], self.y[new],
+                         fault=self._ids[new], swarm=swarms)
         self.reported[new] = True
         self.reports += len(new)

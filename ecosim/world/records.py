@@ -25,24 +25,21 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
-from ecosim.world.bots import RECHARGE, SHUTDOWN, SUPPORT_NAMES
-
 if TYPE_CHECKING:
     from ecosim.world.adversaries import Adversaries
     from ecosim.world.bots import Bots
     from ecosim.world.swarms import SwarmRegistry
 
 __all__ = [
-    "EVENTS",
     "EVENT_COLUMNS",
     "EVENT_KINDS",
     "LONE_STATE",
+    "NULL_LOG",
     "TRAJECTORY_SCHEMA",
     "EventLog",
     "TrajectorySampler",
 ]
 
-EVENTS = "events.parquet"
 LONE_STATE = 17  # Table 4: not in a swarm
 
 #: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
@@ -108,16 +105,22 @@ TRAJECTORY_SCHEMA = pa.schema([
 ])
 
 
+#: Identifier columns: a negative value (the world's "none", e.g. swarm -1) is written null.
+_ID_COLUMNS = ("bot", "swarm", "other", "leader", "tower", "fault", "adversary")
+
+
 class EventLog:
     """Rows of ``events.parquet``, kept until :meth:`take`.
 
     Args:
         clock: returns the simulated time now (for :meth:`now`).
+        enabled: when False, :meth:`emit` records nothing (``output.events: false``).
     """
 
-    def __init__(self, clock: Callable[[], float] = lambda: 0.0) -> None:
-        self._rows: list[tuple[str, float, Any, Any, dict[str, Any]]] = []
+    def __init__(self, clock: Callable[[], float] = lambda: 0.0, *, enabled: bool = True) -> None:
+        self._rows: list[tuple[str, Any, Any, Any, dict[str, Any]]] = []
         self._clock = clock
+        self.enabled = enabled
         self.count = 0
 
     def now(self) -> float:
@@ -130,7 +133,8 @@ class EventLog:
     def emit(self, kind: str, t: float, x: Any = None, y: Any = None, **fields: Any) -> None:
         """Record an event of ``kind`` at time ``t`` (at ``(x, y)`` if it has a position).
 
-        Arrays (``x``, ``y`` or any field) make one row per element; scalars are repeated.
+        Arrays (``t``, ``x``, ``y`` or any field) make one row per element; scalars are
+        repeated.
 
         Raises:
             ValueError: an unknown kind, or a field the kind does not carry.
@@ -141,23 +145,31 @@ class EventLog:
         extra = set(fields) - set(allowed)
         if extra:
             raise ValueError(f"event {kind!r} has no field(s) {sorted(extra)} (it has {allowed})")
-        self._rows.append((kind, float(t), x, y, fields))
+        if self.enabled:
+            self._rows.append((kind, t if isinstance(t, np.ndarray) else float(t), x, y, fields))
 
     def take(self) -> pa.Table:
         """The rows so far as a table (schema :data:`EVENT_SCHEMA`); then forget them."""
         rows, self._rows = self._rows, []
         cols: dict[str, list] = {name: [] for name in EVENT_SCHEMA.names}
         for kind, t, x, y, fields in rows:
-            n = _length(x, y, *fields.values())
+            n = _length(t, x, y, *fields.values())
             cols["kind"].extend([kind] * n)
-            cols["t"].extend([t] * n)
+            cols["t"].extend(_spread(t, n))
             cols["x"].extend(_spread(x, n))
             cols["y"].extend(_spread(y, n))
             for name in EVENT_COLUMNS:
-                cols[name].extend(_spread(fields.get(name), n))
+                vals = _spread(fields.get(name), n)
+                if name in _ID_COLUMNS:
+                    vals = [None if v is None or v < 0 else v for v in vals]
+                cols[name].extend(vals)
         self.count += len(cols["t"])
         return pa.table({k: pa.array(v, type=EVENT_SCHEMA.field(k).type) for k, v in cols.items()},
                         schema=EVENT_SCHEMA)
+
+
+#: What a part holds before the simulation gives it the run's log (records nothing).
+NULL_LOG = EventLog(enabled=False)
 
 
 def _length(*values: Any) -> int:
@@ -184,7 +196,7 @@ class TrajectorySampler:
     Args:
         env: the simulation environment.
         bots, registry, adversaries: the parts sampled.
-        interval: seconds between samples (> 0).
+        interval: seconds between samples (0: no samples; :meth:`decided` still works).
 
     The swarm's Table 4 state and action come from :meth:`decided`, called by the
     decision step; a lone bot is in state 17 and its action is its rule's (recharge,
@@ -202,7 +214,8 @@ class TrajectorySampler:
         self._state = np.full(64, -1, np.int8)  # by swarm id
         self._action = np.full(64, -1, np.int8)
         self._chunks: list[pa.Table] = []
-        env.process(self._run())
+        if self.interval > 0:
+            env.process(self._run())
 
     def decided(self, swarm_ids: np.ndarray, s: np.ndarray, a: np.ndarray) -> None:
         """The swarms ``swarm_ids`` are in states ``s`` and chose actions ``a``."""
@@ -226,6 +239,8 @@ class TrajectorySampler:
 
     def sample(self, t: float) -> None:
         """Record every living bot and every adversary at time ``t``."""
+        from ecosim.world.bots import RECHARGE, SHUTDOWN, SUPPORT_NAMES  # bots import this module
+
         b, a = self.bots, self.adversaries
         i = np.flatnonzero(b.alive)
         n = len(i)

@@ -27,12 +27,13 @@ import simpy
 import learning
 from ecosim.scenario.schema import Scenario
 from ecosim.world.adversaries import Adversaries
-from ecosim.world.bots import IDLE, MOVE, SUPPORT_NAMES, TOWER, WIRE, Bots
+from ecosim.world.bots import IDLE, MOVE, TOWER, WIRE, Bots
 from ecosim.world.clock import EpisodeClock, EpisodeRecord
 from ecosim.world.decisions import decide, lone_step, perceive, reward_steps
 from ecosim.world.geometry import Geometry, Towers
 from ecosim.world.hazards import EmfFaults, LightningStrikes
-from ecosim.world.swarms import Swarm, SwarmRegistry
+from ecosim.world.records import EventLog, TrajectorySampler
+from ecosim.world.swarms import Swarm, SwarmRegistry, _centre
 from ecosim.world.weather import Weather
 from learning.ethogram import Ethogram
 
@@ -116,16 +117,19 @@ class Simulation:
         self._ep_reward = 0.0
         self._ep_steps = 0
         self._ended: list[Ethogram] = []
-        self._traj: list[tuple] = []
-        self._kinds = ["bot", *self.adversaries.kinds]
+        self.events = EventLog(lambda: self.env.now, enabled=scenario.output.events)
+        for part in (self.weather, self.emf, self.bots, self.adversaries, self.registry):
+            part.events = self.events
+        g = self.geometry
+        self.events.emit("inspection", self.towers.last, g.tx, g.ty, tower=np.arange(g.n_towers))
+        self.sampler = TrajectorySampler(self.env, self.bots, self.registry, self.adversaries,
+                                         scenario.output.trajectory_interval)
         self.on_episode: Callable[[EpisodeRecord], Any] | None = None
         self.on_progress: Callable[[float], Any] | None = None
         self.env.process(self._world())
         self._arrivals_rng = rng["arrivals"]
         if scenario.bots.arrival_rate > 0:
             self.env.process(self._arrivals(scenario.bots.arrival_rate))
-        if scenario.output.trajectory_interval > 0:
-            self.env.process(self._sampler(scenario.output.trajectory_interval))
 
     # -- public -------------------------------------------------------------------------
     @property
@@ -186,13 +190,18 @@ class Simulation:
         }
 
     def trajectory(self) -> pa.Table:
-        """Sampled positions (long format: t, kind, id, x, y, z, support)."""
-        return _trajectory_table(self._traj, self._kinds)
+        """The samples not yet taken (long format; columns in docs/ecosystem.md)."""
+        table = self.sampler.take()
+        self.sampler._chunks.append(table)
+        return table
 
     def take_trajectory(self) -> pa.Table:
         """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
-        table, self._traj = _trajectory_table(self._traj, self._kinds), []
-        return table
+        return self.sampler.take()
+
+    def take_events(self) -> pa.Table:
+        """The events recorded since the last call (``events.parquet`` rows), then forget them."""
+        return self.events.take()
 
     # -- controllers and swarm ends -------------------------------------------------------
     def _make_controller(self, sid: int, knowledge: Any) -> learning.Controller:
@@ -244,6 +253,8 @@ class Simulation:
             self._ep_reward / self._ep_steps if self._ep_steps else math.nan,
             self._ep_steps,
         )
+        self.events.emit("episode_end", end, episode=index, steps=self._ep_steps,
+                         reward=self._ep_reward)
         self._ep_reward, self._ep_steps = 0.0, 0
         self.counters["episodes"] += 1
         if self.on_episode is not None:
@@ -290,6 +301,7 @@ class Simulation:
         p_tick = 1.0 - (1.0 - w.blow_off_chance) ** self.dt
         off = exposed[b.rng.random(len(exposed)) < p_tick]
         if len(off):
+            self.events.emit("blown_off", t, b.x[off], b.y[off], bot=b.uid[off], swarm=b.swarm[off])
             self.counters["blown_off"] += len(off)
             b.drop(off)
             b.kill(off[b.rng.random(len(off)) < w.fall_kill_chance], "wind")
@@ -317,6 +329,8 @@ class Simulation:
         if sw.id in self.registry.swarms:
             sw.busy = False
             self.counters["mounts"] += 1
+            self.events.emit("mount", self.env.now, g.tx[j], g.ty[j], swarm=sw.id, tower=j,
+                             size=len(m))
 
     def descend(self, sw: Swarm) -> None:
         """Start ``sw`` letting down from its wire to the ground (busy until it lands)."""
@@ -334,6 +348,7 @@ class Simulation:
         b.activity[m] = IDLE
         if sw.id in self.registry.swarms:
             sw.busy = False
+            self.events.emit("dismount", self.env.now, *_centre(b, m), swarm=sw.id, size=len(m))
 
     def _start_vertical(
         self, sw: Swarm, m: np.ndarray, z0: float | None, z1: float, dur: float
@@ -352,6 +367,7 @@ class Simulation:
         """A strike lands: mounted swarms in the zone are forced off; bots up high are hurt."""
         b, c = self.bots, self.scenario.lightning
         r2 = c.danger_radius**2
+        dismounted = self.counters["forced_dismounts"]
         near = b.alive & ((b.x - x) ** 2 + (b.y - y) ** 2 <= r2)
         forced = near & (b.support == WIRE)
         for sw in self.registry.swarms.values():
@@ -366,7 +382,10 @@ class Simulation:
         hurt = np.flatnonzero(forced | (near & (b.support == TOWER)))
         b.drain(hurt, c.damage)
         fi = np.flatnonzero(forced)
-        b.kill(fi[self.lightning.rng.random(len(fi)) < c.kill_chance], "lightning")
+        killed = fi[self.lightning.rng.random(len(fi)) < c.kill_chance]
+        self.events.emit("strike", self.env.now, x, y, victims=len(hurt), killed=len(killed),
+                         dismounted=self.counters["forced_dismounts"] - dismounted)
+        b.kill(killed, "lightning")
         b.drop(fi[b.alive[fi]])
 
     # -- arrivals -------------------------------------------------------------------------
@@ -375,62 +394,3 @@ class Simulation:
         while True:
             yield self.env.timeout(self._arrivals_rng.exponential(1.0 / rate))
             self.bots.add(1, float(self.env.now))
-
-    # -- trajectories ---------------------------------------------------------------------
-    def _sampler(self, interval: float):
-        k = 0
-        while True:
-            b, a, t = self.bots, self.adversaries, float(self.env.now)
-            i = np.flatnonzero(b.alive)
-            self._traj.append(
-                (t, 0, b.uid[i].astype(np.int32), b.x[i], b.y[i], b.z[i], b.support[i])
-            )
-            if a.n:
-                self._traj.append(
-                    (
-                        t,
-                        1,
-                        np.arange(a.n, dtype=np.int32),
-                        a.x.copy(),
-                        a.y.copy(),
-                        np.zeros(a.n),
-                        a.pop.astype(np.int8),
-                    )
-                )
-            k += 1
-            yield self.env.timeout(k * interval - self.env.now)
-
-
-def _trajectory_table(chunks: list[tuple], kinds: list[str]) -> pa.Table:
-    ts, kind, ids, xs, ys, zs, sup = [], [], [], [], [], [], []
-    for t, is_adv, i, x, y, z, s in chunks:
-        n = len(i)
-        ts.append(np.full(n, t))
-        ids.append(i)
-        xs.append(np.asarray(x, np.float32))
-        ys.append(np.asarray(y, np.float32))
-        zs.append(np.asarray(z, np.float32))
-        if is_adv:
-            kind.append(1 + np.asarray(s, np.int32))  # population index -> kind
-            sup.append(np.zeros(n, np.int32))
-        else:
-            kind.append(np.zeros(n, np.int32))
-            sup.append(np.asarray(s, np.int32))
-    cat = lambda parts: np.concatenate(parts) if parts else np.zeros(0)
-    kind_idx = cat(kind).astype(np.int32)
-    sup_idx = cat(sup).astype(np.int32)
-    return pa.table(
-        {
-            "t": pa.array(cat(ts).astype(float)),
-            "kind": pa.DictionaryArray.from_arrays(pa.array(kind_idx), pa.array(kinds)).cast(
-                pa.string()
-            ),
-            "id": pa.array(cat(ids).astype(np.int32)),
-            "x": pa.array(cat(xs).astype(np.float32)),
-            "y": pa.array(cat(ys).astype(np.float32)),
-            "z": pa.array(cat(zs).astype(np.float32)),
-            "support": pa.DictionaryArray.from_arrays(
-                pa.array(sup_idx), pa.array(list(SUPPORT_NAMES))
-            ).cast(pa.string()),
-        }
-    )

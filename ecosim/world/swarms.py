@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.bots import TOWER, WIRE, Bots
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["Swarm", "SwarmRegistry"]
 
@@ -63,6 +64,13 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
             parent = pp
     roots, lab = np.unique(parent, return_inverse=True)
     return len(roots), lab
+
+
+def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
+    """Where a swarm is, for its events (no position once it has no members)."""
+    if not len(members):
+        return None, None
+    return float(b.x[members].mean()), float(b.y[members].mean())
 
 
 class Swarm:
@@ -104,6 +112,7 @@ class SwarmRegistry:
         make_controller: Callable[[int, Any], Any],
         on_end: Callable[[Swarm], None],
     ) -> None:
+        self.events = NULL_LOG
         self.bots = bots
         self.rule = rule
         self.range = float(sensor_range)
@@ -127,8 +136,11 @@ class SwarmRegistry:
     # -- elementary changes -------------------------------------------------------------
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
-        m = sw.members
-        sw.leader = int(m[np.lexsort((m, self.bots.born[m]))[0]])
+        m, old, b = sw.members, sw.leader, self.bots
+        sw.leader = int(m[np.lexsort((m, b.born[m]))[0]])
+        if 0 <= old != sw.leader:
+            self.events.emit("leader_change", self.events.now(), b.x[sw.leader], b.y[sw.leader],
+                             swarm=sw.id, leader=b.uid[sw.leader], other=b.uid[old])
         return sw.leader
 
     def create(self, members: np.ndarray, t: float) -> Swarm:
@@ -143,6 +155,8 @@ class SwarmRegistry:
             b.knowledge[i] = None
         b.swarm[sw.members] = sid
         self.swarms[sid] = sw
+        self.events.emit("swarm_formed", t, *_centre(b, sw.members), swarm=sid,
+                         size=len(sw.members), leader=b.uid[leader])
         self.stats["swarms_formed"] += 1
         return sw
 
@@ -176,9 +190,14 @@ class SwarmRegistry:
         else:
             self.elect(sw)
 
-    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None) -> None:
+    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None,
+                 dispersed: bool = False) -> None:
         """End ``sw``: its members go lone carrying its knowledge (or join ``absorbed_by``)."""
         b = self.bots
+        kind = ("swarm_merged" if absorbed_by else "swarm_dispersed" if dispersed
+                else "swarm_dissolved")
+        self.events.emit(kind, t, *_centre(b, sw.members), swarm=sw.id, size=len(sw.members),
+                         **({"other": absorbed_by.id} if absorbed_by else {}))
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
         members = sw.members
@@ -272,7 +291,7 @@ class SwarmRegistry:
         sids = [s for s in np.unique(b.swarm[group]).tolist() if s >= 0 and s in self.swarms]
         if len(group) > rule.max_size:
             for s in sids:
-                self.dissolve(self.swarms[s], t)
+                self.dissolve(self.swarms[s], t, dispersed=True)
                 self.stats["swarms_dispersed"] += 1
                 self.stats["swarms_dissolved"] -= 1
             b.cooldown_until[group] = t + rule.disperse_time

@@ -23,6 +23,7 @@ import numpy as np
 import simpy
 
 from ecosim.scenario.schema import Storms, Sunlight, Wind
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["Weather"]
 
@@ -31,6 +32,8 @@ _CLOUD_CONCENTRATION = 4.0  # Beta(k m, k (1 - m)): regimes spread widely about 
 
 class Weather:
     """Sun, wind and storms for one run (one generator for all three).
+
+    ``events`` (the run's :class:`~ecosim.world.records.EventLog`) gets storm_start/end.
 
     Args:
         env: the simulation environment.
@@ -46,6 +49,7 @@ class Weather:
         storms: Storms,
         rng: np.random.Generator,
     ) -> None:
+        self.events = NULL_LOG
         self.env = env
         self.sun = sun
         self.wind_cfg = wind
@@ -112,8 +116,10 @@ class Weather:
         while s.rate > 0:
             yield self.env.timeout(self.rng.exponential(1.0 / s.rate))
             self.storm = True
+            self.events.emit("storm_start", self.env.now)
             self.storms += 1
             started, self.storm_started = self.storm_started, self.env.event()
             started.succeed()
             yield self.env.timeout(self.rng.exponential(s.duration))
             self.storm = False
+            self.events.emit("storm_end", self.env.now)
