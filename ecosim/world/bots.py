@@ -29,7 +29,6 @@ bot still dormant ``dormant_removal`` seconds after shutting down is removed.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any
 
 import numpy as np
 
@@ -86,8 +85,6 @@ class Bots:
         self.z1 = np.zeros(n)
         self.t0 = np.zeros(n)
         self.t1 = np.ones(n)
-        #: knowledge a bot carries when it is not in a swarm (from its last swarm), or None
-        self.knowledge: list[Any] = [None] * n
         #: identity of the bot in a slot (slots of removed bots are reused by arrivals)
         self.uid = np.arange(n, dtype=np.int64)
         self.next_uid = n
@@ -141,8 +138,6 @@ class Bots:
         self.shelter_until[free] = -np.inf
         self.heading[free] = self.rng.uniform(0, 2 * np.pi, k)
         self.activity[free] = IDLE
-        for i in free.tolist():
-            self.knowledge[i] = None
         self.uid[free] = np.arange(self.next_uid, self.next_uid + k)
         self.next_uid += k
         self.arrived += k
@@ -162,7 +157,6 @@ class Bots:
             if isinstance(arr, np.ndarray) and arr.shape == (self.n,):
                 pad = np.full(extra, fills.get(name, 0), dtype=arr.dtype)
                 setattr(self, name, np.concatenate([arr, pad]))
-        self.knowledge.extend([None] * extra)
         self.n += extra
 
     def _place(self, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -20,17 +20,21 @@ Rules (App. A, DESIGN.md "The ecosystem"):
   joining a swarm drops its own copy, unless it becomes the leader, in which case the
   swarm takes on the knowledge it brings (§14: "new members can bring experience").
   On a merge, the swarm whose leader is oldest absorbs the others.
+
+The registry holds no controllers: it reports each change as an event
+(:mod:`ecosim.world.boundary`: Formed, Joined, Left, Ended, with bot uids) and whoever
+keeps the learners (:class:`ecosim.world.agents.Controllers`) moves the knowledge.
+Dead bots carry nothing, so they are left out of Left and Ended.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import SwarmRule
+from ecosim.world.boundary import Ended, Event, Formed, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
 
 __all__ = ["Swarm", "SwarmRegistry"]
@@ -66,17 +70,16 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 class Swarm:
-    """One swarm: members, leader, controller and the step in progress."""
+    """One swarm: members, leader and the step in flight."""
 
-    __slots__ = ("busy", "ctl", "formed", "id", "leader", "members", "pending")
+    __slots__ = ("busy", "formed", "id", "leader", "members", "step")
 
-    def __init__(self, sid: int, members: np.ndarray, ctl: Any, t: float) -> None:
+    def __init__(self, sid: int, members: np.ndarray, t: float) -> None:
         self.id = sid
         self.members = np.asarray(members, np.int64)
         self.leader = -1
-        self.ctl = ctl
-        #: the decision step awaiting its observe: [s, a, r, pc, t, extra]
-        self.pending: list | None = None
+        #: the decision step awaiting its next state
+        self.step: Step | None = None
         self.busy = False
         self.formed = t
 
@@ -91,9 +94,9 @@ class SwarmRegistry:
         bots: the population.
         rule: min/max size and dispersal time.
         sensor_range: bots within this distance are linked.
-        make_controller: ``make_controller(swarm_id, knowledge_or_None)`` -> Controller.
-        on_end: called with a swarm just before it ceases to exist (its controller's
-            last observe and ``end_episode`` happen there).
+        events: the world's event log; every change is appended to it.
+        on_end: called with a swarm just before it ceases to exist (its step in flight
+            ends there, in state 17).
     """
 
     def __init__(
@@ -101,13 +104,13 @@ class SwarmRegistry:
         bots: Bots,
         rule: SwarmRule,
         sensor_range: float,
-        make_controller: Callable[[int, Any], Any],
+        events: list[Event],
         on_end: Callable[[Swarm], None],
     ) -> None:
         self.bots = bots
         self.rule = rule
         self.range = float(sensor_range)
-        self.make_controller = make_controller
+        self.events = events
         self.on_end = on_end
         self.swarms: dict[int, Swarm] = {}
         self._next_id = 0
@@ -131,16 +134,20 @@ class SwarmRegistry:
         sw.leader = int(m[np.lexsort((m, self.bots.born[m]))[0]])
         return sw.leader
 
+    def _uids(self, idx: np.ndarray) -> tuple[int, ...]:
+        return tuple(self.bots.uid[idx].tolist())
+
+    def _carriers(self, idx: np.ndarray) -> tuple[int, ...]:
+        return self._uids(idx[self.bots.alive[idx]])
+
     def create(self, members: np.ndarray, t: float) -> Swarm:
-        """Form a new swarm from lone bots; its controller starts from the leader's knowledge."""
+        """Form a new swarm from lone bots; its learner starts from the leader's knowledge."""
         b = self.bots
         sid = self._next_id
         self._next_id += 1
-        sw = Swarm(sid, np.sort(members), None, t)
+        sw = Swarm(sid, np.sort(members), t)
         leader = self.elect(sw)
-        sw.ctl = self.make_controller(sid, b.knowledge[leader])
-        for i in sw.members.tolist():
-            b.knowledge[i] = None
+        self.events.append(Formed(sid, self._uids(sw.members), int(b.uid[leader]), t))
         b.swarm[sw.members] = sid
         self.swarms[sid] = sw
         self.stats["swarms_formed"] += 1
@@ -153,10 +160,7 @@ class SwarmRegistry:
         sw.members = np.union1d(sw.members, newcomers)
         b.swarm[newcomers] = sw.id
         leader = self.elect(sw)
-        if leader in set(newcomers.tolist()) and b.knowledge[leader] is not None:
-            sw.ctl.load_knowledge(b.knowledge[leader])
-        for i in newcomers.tolist():
-            b.knowledge[i] = None
+        self.events.append(Joined(sw.id, self._uids(newcomers), int(b.uid[leader])))
         self.stats["members_joined"] += len(newcomers)
 
     def leave(self, sw: Swarm, leavers: np.ndarray, t: float) -> None:
@@ -166,10 +170,8 @@ class SwarmRegistry:
         if not len(leavers):
             return
         sw.members = np.setdiff1d(sw.members, leavers)
-        snapshot = sw.ctl.knowledge() if sw.ctl is not None else None
+        self.events.append(Left(sw.id, self._carriers(leavers)))
         b.swarm[leavers] = -1
-        for i in leavers.tolist():
-            b.knowledge[i] = snapshot
         self.stats["members_left"] += len(leavers)
         if len(sw.members) < self.rule.min_size:
             self.dissolve(sw, t)
@@ -182,15 +184,13 @@ class SwarmRegistry:
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
         members = sw.members
+        into = None if absorbed_by is None else absorbed_by.id
+        self.events.append(Ended(sw.id, self._carriers(members), into, t))
+        b.swarm[members] = -1
         if absorbed_by is not None:
-            b.swarm[members] = -1
             self.join(absorbed_by, members)
             self.stats["swarms_merged"] += 1
             return
-        snapshot = sw.ctl.knowledge() if sw.ctl is not None else None
-        b.swarm[members] = -1
-        for i in members.tolist():
-            b.knowledge[i] = snapshot
         self.stats["swarms_dissolved"] += 1
 
     # -- the per-tick update ------------------------------------------------------------

@@ -169,8 +169,18 @@ def test_ground_and_wire_bots_do_not_link():
     assert swarm_sets(sim) == [] and g.n_towers > 0
 
 
-def _teach(sw, value: float) -> None:
-    sw.ctl.p[(12, 3)] = value
+def update(sim: Simulation, t: float) -> None:
+    """Re-link the swarms by hand and let the learners follow (knowledge travels)."""
+    sim.registry.update(t)
+    sim.controllers.deliver(sim.world.take_events())
+
+
+def ctl(sim: Simulation, sw):
+    return sim.controllers.controllers[sw.id]
+
+
+def _teach(sim: Simulation, sw, value: float) -> None:
+    ctl(sim, sw).p[(12, 3)] = value
 
 
 def test_leavers_carry_a_copy_of_the_knowledge():
@@ -178,15 +188,15 @@ def test_leavers_carry_a_copy_of_the_knowledge():
     sim = Simulation(quiet(4))
     place(sim, [(100, 100), (110, 100), (120, 100), (130, 100)])
     sim.bots.born[:] = [0.0, 0.0, 0.0, -1.0]
-    sim.registry.update(0.0)
+    update(sim, 0.0)
     (sw,) = sim.registry.swarms.values()
-    _teach(sw, 0.75)
+    _teach(sim, sw, 0.75)
     sim.bots.x[:2] = [20.0, 30.0]
-    sim.registry.update(0.2)
+    update(sim, 0.2)
     new = sim.registry.swarms[sim.bots.swarm[0]]
-    assert new.ctl is not sw.ctl and new.ctl.p[(12, 3)] == 0.75
-    _teach(new, 0.1)  # copies, not shared
-    assert sw.ctl.p[(12, 3)] == 0.75
+    assert ctl(sim, new) is not ctl(sim, sw) and ctl(sim, new).p[(12, 3)] == 0.75
+    _teach(sim, new, 0.1)  # copies, not shared
+    assert ctl(sim, sw).p[(12, 3)] == 0.75
 
 
 def test_new_swarm_starts_from_its_leaders_knowledge():
@@ -194,17 +204,17 @@ def test_new_swarm_starts_from_its_leaders_knowledge():
     sim = Simulation(quiet(4))
     place(sim, [(100, 100), (110, 100), (500, 500), (510, 500)])
     sim.bots.born[:] = [0.0, 0.0, 0.0, 0.0]
-    sim.registry.update(0.0)
+    update(sim, 0.0)
     a, b = list(sim.registry.swarms.values())
-    _teach(a, 0.3)
-    _teach(b, 0.9)
+    _teach(sim, a, 0.3)
+    _teach(sim, b, 0.9)
     sim.bots.kill(np.array([1, 3]), "test")  # both pairs dissolve; 0 and 2 carry copies
-    sim.registry.update(0.2)
+    update(sim, 0.2)
     sim.bots.born[:] = [0.0, 0.0, -1.0, 0.0]  # bot 2 has survived longer
     sim.bots.x[0], sim.bots.y[0] = 490.0, 500.0
-    sim.registry.update(0.4)
+    update(sim, 0.4)
     (c,) = sim.registry.swarms.values()
-    assert c.leader == 2 and c.ctl.p[(12, 3)] == 0.9
+    assert c.leader == 2 and ctl(sim, c).p[(12, 3)] == 0.9
 
 
 def test_dissolved_swarm_rows_stay_in_the_episode():

@@ -14,7 +14,7 @@ from ecosim.world.bots import GROUND, WIRE
 def world(n: int = 2, action: int = T.RECHARGE, **over) -> Simulation:
     """``n`` bots in a quiet world whose swarms always choose ``action`` when offered."""
     sim = Simulation(quiet_scenario(n, seed=9, bots=over.pop("bots", None), **over))
-    sim.registry.make_controller = lambda sid, knowledge: Always(action, sid)
+    sim.controllers.make_controller = lambda sid, knowledge: Always(action, sid)
     return sim
 
 
@@ -45,10 +45,10 @@ def test_inspect_tower_that_needs_it():
     on_wire(sim, g.tarc[2])
     sim.towers.last[:] = -1000.0
     sw = step(sim)
-    assert sw.pending[0] == 10 and sw.pending[1] == T.INSPECT and sw.pending[2] == 1.0
+    assert sw.step.s == 10 and sw.step.a == T.INSPECT and sw.step.r == 1.0
     assert sim.towers.last[2] == 0.0 and sim.stats["towers_inspected"] == 1
     sw = step(sim, 0.3)
-    assert sw.pending[2] == 0.0 and sim.stats["towers_inspected"] == 1
+    assert sw.step.r == 0.0 and sim.stats["towers_inspected"] == 1
 
 
 def test_inspect_away_from_tower_earns_nothing():
@@ -57,7 +57,7 @@ def test_inspect_away_from_tower_earns_nothing():
     on_wire(sim, sim.geometry.tarc[1] + 70.0)
     sim.towers.last[:] = -1000.0
     sw = step(sim)
-    assert sw.pending[0] == 11 and sw.pending[2] == 0.0 and sim.stats["towers_inspected"] == 0
+    assert sw.step.s == 11 and sw.step.r == 0.0 and sim.stats["towers_inspected"] == 0
 
 
 def test_mount_tower_succeeds_and_climbs_onto_the_wire():
@@ -66,7 +66,7 @@ def test_mount_tower_succeeds_and_climbs_onto_the_wire():
     g = sim.geometry
     on_ground(sim, g.tx[0] + 5.0, g.ty[0])
     sw = step(sim)
-    assert sw.pending[0] == 13 and sw.pending[1] == T.MOUNT and sw.busy and sw.pending[2] == 1.0
+    assert sw.step.s == 13 and sw.step.a == T.MOUNT and sw.busy and sw.step.r == 1.0
     sim.run(until=10.5)  # 7 m walk at 1 m/s + 30 m at 10 m/s
     assert (sim.bots.support == WIRE).all() and sim.stats["mounts"] == 1 and not sw.busy
 
@@ -89,7 +89,7 @@ def test_mount_fails_in_high_winds():
     g = sim.geometry
     on_ground(sim, g.tx[0] + 5.0, g.ty[0])
     sw = step(sim)
-    assert sw.pending[0] == 13 and sw.pending[2] == 0.0 and not sw.busy
+    assert sw.step.s == 13 and sw.step.r == 0.0 and not sw.busy
     assert (sim.bots.support == GROUND).all()
 
 
@@ -98,7 +98,7 @@ def test_mount_without_tower_is_not_offered():
     sim = world(action=T.MOUNT)
     on_ground(sim, 500.0, 500.0)
     sw = step(sim)
-    assert sw.pending[0] == 12 and sw.pending[1] != T.MOUNT
+    assert sw.step.s == 12 and sw.step.a != T.MOUNT
     assert (sim.bots.support == GROUND).all()
 
 
@@ -111,7 +111,7 @@ def test_hide_from_adversary_earns_and_protects():
     on_ground(sim, 500.0, 500.0)
     sim.adversaries.x[0], sim.adversaries.y[0] = 510.0, 500.0
     sw = step(sim, 0.15)
-    assert sw.pending[0] == 14 and sw.pending[2] == 1.0
+    assert sw.step.s == 14 and sw.step.r == 1.0
     assert sim.adversaries.attacks == 0
 
 
@@ -120,7 +120,7 @@ def test_hide_without_danger_earns_nothing():
     sim = world(action=T.HIDE)
     on_ground(sim, 500.0, 500.0)
     sw = step(sim)
-    assert sw.pending[0] == 12 and sw.pending[2] == 0.0
+    assert sw.step.s == 12 and sw.step.r == 0.0
 
 
 def test_flee_moves_away_from_adversary():
@@ -131,7 +131,7 @@ def test_flee_moves_away_from_adversary():
     d0 = np.hypot(sim.bots.x - 480.0, sim.bots.y - 500.0).min()
     sw = step(sim, 4.0)  # 20 steps of 0.2 s at 1.5 m/s
     assert np.hypot(sim.bots.x - 480.0, sim.bots.y - 500.0).min() == pytest.approx(d0 + 6.0)
-    assert sw.pending[2] == 1.0
+    assert sw.step.r == 1.0
 
 
 def test_search_heads_for_a_tower_that_needs_inspection():
@@ -146,7 +146,7 @@ def test_search_heads_for_a_tower_that_needs_inspection():
     assert np.hypot(sim.bots.x - g.tx[3], sim.bots.y - g.ty[3]).mean() == pytest.approx(
         d0 - 3.0, abs=0.05
     )
-    assert sw.pending[2] == 0.5
+    assert sw.step.r == 0.5
 
 
 def test_search_along_the_wire():
@@ -180,7 +180,7 @@ def test_recharge_raises_charge_in_sunlight():
     sim = world(action=T.RECHARGE, bots={"solar_recharge": 0.05})
     on_ground(sim, 500.0, 500.0)
     sw = step(sim, 1.0)
-    assert sim.bots.charge.mean() > 0.8 + 0.04 and sw.pending[2] == 0.0
+    assert sim.bots.charge.mean() > 0.8 + 0.04 and sw.step.r == 0.0
 
 
 def test_low_charge_reward_outranks_search():
@@ -188,7 +188,7 @@ def test_low_charge_reward_outranks_search():
     sim = world(action=T.SEARCH, bots={"initial_charge": 0.2})
     on_ground(sim, 500.0, 500.0)
     sw = step(sim)
-    assert sw.pending[0] == 3 and sw.pending[2] == 0.1
+    assert sw.step.s == 3 and sw.step.r == 0.1
 
 
 def test_shelter_under_high_winds():
@@ -196,7 +196,7 @@ def test_shelter_under_high_winds():
     sim = world(action=T.SHELTER, wind={"mean": 30.0, "blow_off_chance": 1.0})
     on_wire(sim, 40.0)
     sw = step(sim, 1.0)
-    assert sw.pending[0] == 16 and sw.pending[2] == 1.0
+    assert sw.step.s == 16 and sw.step.r == 1.0
     assert (sim.bots.support == WIRE).all() and sim.stats["blown_off"] == 0
 
 
@@ -206,7 +206,7 @@ def test_dismount_under_lightning():
     on_wire(sim, 40.0)
     sim.lightning.zones.append((float(sim.bots.x[0]), float(sim.bots.y[0]), 5.0))
     sw = step(sim)
-    assert sw.pending[0] == 15 and sw.pending[2] == 1.0 and sw.busy
+    assert sw.step.s == 15 and sw.step.r == 1.0 and sw.busy
     sim.run(until=1.0)
     assert (sim.bots.support == GROUND).all() and not sw.busy
 
@@ -216,7 +216,7 @@ def test_dismount_without_danger_earns_nothing():
     sim = world(action=T.DISMOUNT)
     on_wire(sim, 40.0)
     sw = step(sim)
-    assert sw.pending[0] == 11 and sw.pending[2] == 0.0
+    assert sw.step.s == 11 and sw.step.r == 0.0
 
 
 def test_report_emf():
@@ -226,7 +226,7 @@ def test_report_emf():
     sim.emf.x, sim.emf.y = np.array([sim.bots.x[0] + 5.0]), np.array([sim.bots.y[0]])
     sim.emf.reported, sim.emf._ids = np.array([False]), np.array([0])
     sw = step(sim)
-    assert sw.pending[3] == T.PC["emf"] and sw.pending[2] == 1.0 and sim.stats["emf_reported"] == 1
+    assert sw.step.pc == T.PC["emf"] and sw.step.r == 1.0 and sim.stats["emf_reported"] == 1
 
 
 def test_shut_down_saves_charge():
@@ -237,5 +237,5 @@ def test_shut_down_saves_charge():
         on_ground(sim, 500.0, 500.0)
         sw = step(sim, 1.0)
         out[a] = sim.bots.charge.mean()
-        assert sw.pending[2] == 0.0
+        assert sw.step.r == 0.0
     assert out[T.SHUT_DOWN] == pytest.approx(0.8) and out[T.HIDE] == pytest.approx(0.79)

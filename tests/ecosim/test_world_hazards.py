@@ -34,7 +34,7 @@ def test_lightning_forces_mounted_swarm_off_the_wire():
     sim.registry.update(0.0)
     assert len(sim.registry.swarms) == 1
     x, y = sim.bots.x[0], sim.bots.y[0]
-    sim._strike(float(x), float(y) + 10.0)
+    sim.strikes.strike(float(x), float(y) + 10.0)
     assert (sim.bots.support[:2] == GROUND).all() and (sim.bots.z[:2] == 0).all()
     assert sim.bots.charge[:2] == pytest.approx([0.5, 0.5])
     assert sim.bots.charge[2] == pytest.approx(0.8)
@@ -45,7 +45,7 @@ def test_lightning_spares_bots_on_the_ground():
     """Bots on the ground inside the radius are neither moved nor hurt."""
     sim = Simulation(quiet(2))
     sim.bots.x[:], sim.bots.y[:] = 100.0, 360.0
-    sim._strike(100.0, 350.0)
+    sim.strikes.strike(100.0, 350.0)
     assert sim.bots.charge.tolist() == pytest.approx([0.8, 0.8])
 
 
@@ -53,7 +53,7 @@ def test_lightning_can_destroy_bots_on_wires():
     """With kill chance 1 every bot on a wire inside the radius is lost to lightning."""
     sim = Simulation(quiet(2, lightning={"kill_chance": 1.0}))
     mount(sim, [0, 1])
-    sim._strike(float(sim.bots.x[0]), float(sim.bots.y[0]))
+    sim.strikes.strike(float(sim.bots.x[0]), float(sim.bots.y[0]))
     assert not sim.bots.alive.any() and sim.stats["bots_lost"] == {"lightning": 2}
 
 
@@ -67,7 +67,7 @@ def test_storm_lightning_process_forces_swarms_down():
         bots={"speed": {"tower": 1e-3}},
     )
     sim = Simulation(sc)
-    sim.registry.make_controller = lambda sid, knowledge: Always(9, sid)  # inspect: stay up
+    sim.controllers.make_controller = lambda sid, knowledge: Always(9, sid)  # inspect: stay up
     mount(sim, [0, 1])
     sim.run(until=3.0)
     assert sim.stats["lightning_strikes"] > 0 and sim.stats["forced_dismounts"] > 0
@@ -76,13 +76,12 @@ def test_storm_lightning_process_forces_swarms_down():
 
 def test_lightning_zone_is_a_danger_state():
     """While a strike builds near a mounted swarm, the swarm perceives state 15 (pc lightning)."""
-    from ecosim.world.decisions import perceive
 
     sim = Simulation(quiet(2))
     mount(sim, [0, 1])
     sim.registry.update(0.0)
     sim.lightning.zones.append((float(sim.bots.x[0]), float(sim.bots.y[0]), 1.0))
-    p = perceive(sim, list(sim.registry.swarms.values()))
+    p = sim.decisions.perceive(list(sim.registry.swarms.values()), sim.now)
     assert p.s.tolist() == [15] and p.pc.tolist() == [2]
 
 
@@ -256,7 +255,7 @@ def test_climb_puts_swarm_on_the_wire():
     sim.bots.x[:], sim.bots.y[:] = [g.tx[1] - 10.0, g.tx[1] - 5.0], [g.ty[1]] * 2
     sim.registry.update(0.0)
     (sw,) = sim.registry.swarms.values()
-    sim.climb(sw, 1)
+    sim.climbs.climb(sw, 1)
     assert sw.busy and (sim.bots.support == TOWER).all()
     sim.env.run(until=12.9)  # 10 m walk + 30 m / 10 m/s = 13 s
     assert sw.busy

@@ -1,0 +1,135 @@
+"""Our own learners on the decision boundary: one Controller per swarm, and the knowledge
+that travels with bots (App. A).
+
+:class:`Controllers` is the driver :class:`ecosim.world.Simulation` (``ecosim run``)
+puts on the world's boundary; any driver that wants our controllers (the equality test
+drives :func:`ecosim.env.parallel_env` with one) uses it the same way::
+
+    ctls = Controllers(scenario.controller, world.seed_sequence("swarms"))
+    for record in ctls.deliver(batch.events): ...      # observe, form, end episodes
+    actions = ctls.act(batch)                          # one act per deciding swarm
+
+It replays the world's events in order: a Transition is ``observe``, Formed makes a
+controller (its stream spawned in turn from the ``swarms`` seed sequence) that starts
+from the knowledge the leader carries, Joined takes on what a newcomer leader brings,
+Left and Ended hand copies of the swarm's knowledge to the bots that go, EpisodeEnded
+ends every learner's episode and yields the episode's stacked ethogram.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+
+import learning
+from ecosim.scenario.schema import ControllerSpec
+from ecosim.world import tables as T
+from ecosim.world.boundary import Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition
+from ecosim.world.clock import EpisodeRecord
+from learning.ethogram import Ethogram
+
+__all__ = ["Controllers"]
+
+_ACTION_SETS = {s: tuple(a) for s, a in T.ACTION_SETS.items()}
+
+
+class Controllers:
+    """The scenario's learning method, one instance per swarm.
+
+    Args:
+        cfg: the scenario's ``controller`` section.
+        seeds: the ``swarms`` seed sequence; each new controller's generator is spawned
+            from it in the order swarms form.
+
+    Raises:
+        learning.UnknownMethodError, learning.ParameterError: bad method or parameters
+            (checked here, before anything runs).
+
+    Attributes:
+        make_controller: ``make_controller(swarm_id, knowledge_or_None)`` -> Controller
+            (replace it to put other controllers on the swarms).
+        controllers: swarm id -> its controller, for the swarms that exist.
+    """
+
+    def __init__(self, cfg: ControllerSpec, seeds: np.random.SeedSequence) -> None:
+        self.cfg = cfg
+        self.seeds = seeds
+        learning.make(
+            cfg.method, rng=np.random.default_rng(0), decide_by_reward=cfg.decide_by_reward,
+            **cfg.params,
+        )  # fail before anything runs
+        self.make_controller: Callable[[int, Any], learning.Controller] = self._make
+        self.controllers: dict[int, learning.Controller] = {}
+        self.episode = 0
+        self._carried: dict[int, Any] = {}  # bot uid -> the knowledge it carries
+        self._ended: list[Ethogram] = []
+
+    def _make(self, sid: int, knowledge: Any) -> learning.Controller:
+        c = self.cfg
+        stream = self.seeds.spawn(1)[0]
+        ctl = learning.make(
+            c.method,
+            rng=np.random.Generator(np.random.PCG64(stream)),
+            agent=sid,
+            decide_by_reward=c.decide_by_reward,
+            **c.params,
+        )
+        if knowledge is not None:
+            ctl.load_knowledge(knowledge)
+        ctl.ethogram.episode = self.episode
+        return ctl
+
+    def act(self, batch: Batch) -> np.ndarray:
+        """One action from A(s) per deciding swarm of ``batch`` (in its order)."""
+        ctl = self.controllers
+        acts = np.empty(len(batch), np.int64)
+        for i, (sid, s) in enumerate(zip(batch.swarms.tolist(), batch.s.tolist())):
+            acts[i] = ctl[sid].act(s, _ACTION_SETS[s])
+        return acts
+
+    def deliver(
+        self, events: Iterable[Event], on_episode: Callable[[EpisodeRecord], Any] | None = None
+    ) -> list[EpisodeRecord]:
+        """Replay ``events`` in order; the episodes that ended, each also passed to
+        ``on_episode`` as soon as it is complete."""
+        done: list[EpisodeRecord] = []
+        ctl, carried = self.controllers, self._carried
+        for ev in events:
+            kind = type(ev)
+            if kind is Transition:
+                ctl[ev.swarm].observe(ev.s, ev.a, ev.r, ev.s_next, pc=ev.pc, t=ev.t, extra=ev.extra)
+            elif kind is Formed:
+                ctl[ev.swarm] = self.make_controller(ev.swarm, carried.get(ev.leader))
+                for u in ev.members:
+                    carried.pop(u, None)
+            elif kind is Joined:
+                if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
+                    ctl[ev.swarm].load_knowledge(carried[ev.leader])
+                for u in ev.newcomers:
+                    carried.pop(u, None)
+            elif kind is Left:
+                if ev.leavers:
+                    snapshot = ctl[ev.swarm].knowledge()
+                    for u in ev.leavers:
+                        carried[u] = snapshot
+            elif kind is Ended:
+                c = ctl.pop(ev.swarm)
+                self._ended.append(c.end_episode())
+                if ev.absorbed_by is None and ev.members:
+                    snapshot = c.knowledge()
+                    for u in ev.members:
+                        carried[u] = snapshot
+            elif kind is EpisodeEnded:
+                parts = self._ended + [c.end_episode() for c in ctl.values()]
+                self._ended = []
+                rec = EpisodeRecord(
+                    ev.index, ev.start, ev.end, Ethogram.concat(parts), ev.mean_reward,
+                    ev.decisions,
+                )
+                self.episode = ev.index + 1
+                done.append(rec)
+                if on_episode is not None:
+                    on_episode(rec)
+        return done

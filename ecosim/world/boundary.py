@@ -1,0 +1,180 @@
+"""The decision boundary as data: the step in flight, the world's events, the batch.
+
+The world (:class:`ecosim.world.world.World`) never calls a controller.  It runs SimPy up
+to the next decision step and hands out a :class:`Batch`: the swarms that decide now,
+their Table 4 state, proximate cause, Table 7 mask and observations, and every
+:data:`Event` since the previous batch, in the order they happened.  Whoever drives the
+world (our controllers through :class:`ecosim.world.agents.Controllers`, an outside
+agent through :func:`ecosim.env.parallel_env`) answers with one Table 5 action per
+deciding swarm; the world applies them and reports the Table 6 rewards.
+
+Events carry bot ``uid`` values (never array slots, which are reused).  A driver that
+keeps per-swarm learners replays them in order: the knowledge a bot carries (App. A)
+travels with :class:`Left` and :class:`Ended` and arrives with :class:`Formed` and
+:class:`Joined`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ecosim.world import tables as T
+
+__all__ = [
+    "ACTION_MASKS",
+    "Batch",
+    "EpisodeEnded",
+    "Ended",
+    "Event",
+    "Formed",
+    "IllegalActionError",
+    "Joined",
+    "Left",
+    "Step",
+    "Transition",
+]
+
+#: Table 7 as masks: ``ACTION_MASKS[s, k - 1]`` is 1 when action ``k`` is in A(s).
+ACTION_MASKS = np.zeros((T.N_STATES, 12), np.int8)
+for _s, _acts in T.ACTION_SETS.items():
+    ACTION_MASKS[_s, [a - 1 for a in _acts]] = 1
+
+
+class IllegalActionError(ValueError):
+    """An action outside A(s) (Table 7) was given to a deciding swarm."""
+
+
+@dataclasses.dataclass(slots=True)
+class Step:
+    """The decision step in flight for one swarm, until its next state is known.
+
+    Attributes:
+        s: Table 4 state at the decision.
+        a: Table 5 action chosen.
+        r: Table 6 reward (set once the step's energy has been spent; 0 until then).
+        pc: proximate cause of ``s`` (``tables.PC``).
+        t: simulated time of the decision (s).
+        extra: the ethogram's ecosystem columns: swarm, leader (uid), size, charge.
+    """
+
+    s: int
+    a: int
+    r: float
+    pc: int
+    t: float
+    extra: dict[str, Any]
+
+
+class Transition(NamedTuple):
+    """A step is complete: ``observe(s, a, r, s_next, pc=pc, t=t, extra=extra)``."""
+
+    swarm: int
+    s: int
+    a: int
+    r: float
+    s_next: int
+    pc: int
+    t: float
+    extra: dict[str, Any]
+
+
+class Formed(NamedTuple):
+    """A swarm formed from lone bots (uids); its learner starts from the leader's knowledge."""
+
+    swarm: int
+    members: tuple[int, ...]
+    leader: int
+    t: float
+
+
+class Joined(NamedTuple):
+    """Bots joined a swarm; a newcomer that became leader brings the knowledge it carries."""
+
+    swarm: int
+    newcomers: tuple[int, ...]
+    leader: int
+
+
+class Left(NamedTuple):
+    """Bots left a swarm, each carrying a copy of the swarm's knowledge as it is now."""
+
+    swarm: int
+    leavers: tuple[int, ...]
+
+
+class Ended(NamedTuple):
+    """A swarm ceased to exist (its last step, if any, came just before as a Transition).
+
+    Its learner ends its episode here; when not ``absorbed_by`` another swarm (a merge,
+    followed by a :class:`Joined`), its remaining ``members`` carry its knowledge.
+    """
+
+    swarm: int
+    members: tuple[int, ...]
+    absorbed_by: int | None
+    t: float
+
+
+class EpisodeEnded(NamedTuple):
+    """A §7 episode ended: every live learner ends its episode (steps in flight came just
+    before as Transitions); ``mean_reward`` and ``decisions`` count the steps observed."""
+
+    index: int
+    start: float
+    end: float
+    mean_reward: float
+    decisions: int
+
+
+Event = Transition | Formed | Joined | Left | Ended | EpisodeEnded
+
+
+@dataclasses.dataclass(slots=True)
+class Batch:
+    """What the world hands out when it stops at a decision step (arrays over ``swarms``).
+
+    Attributes:
+        t: simulated time (s).
+        events: everything that happened since the previous batch, in order.
+        swarms: ids of the swarms that decide now (empty when the world stopped only to
+            deliver events, e.g. at an episode's end).
+        s: Table 4 states.
+        pc: proximate causes.
+        mask: Table 7 masks, ``mask[i, k - 1] == 1`` when action ``k`` is in A(s[i]).
+        size: members per swarm.
+        charge: mean member charge per swarm.
+        busy: ids of the swarms that exist but are climbing (no decision).
+    """
+
+    t: float
+    events: list[Event]
+    swarms: np.ndarray
+    s: np.ndarray
+    pc: np.ndarray
+    mask: np.ndarray
+    size: np.ndarray
+    charge: np.ndarray
+    busy: tuple[int, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.swarms)
+
+
+def check_actions(batch: Batch, actions: np.ndarray) -> None:
+    """Raise :class:`IllegalActionError` naming the first swarm whose action is not in A(s)."""
+    if actions.shape != (len(batch),):
+        raise IllegalActionError(
+            f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
+        )
+    ok = (actions >= 1) & (actions <= 12)
+    ok[ok] = batch.mask[np.flatnonzero(ok), actions[ok] - 1] == 1
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        s = int(batch.s[i])
+        raise IllegalActionError(
+            f"swarm_{int(batch.swarms[i])}: action {int(actions[i])} is not available in state"
+            f" {s}; A({s}) = {list(T.ACTION_SETS[s])} (Table 7)"
+        )

@@ -1,0 +1,463 @@
+"""The ecosystem world as an environment stepped from outside: run SimPy to the next
+decision step, hand out a :class:`~ecosim.world.boundary.Batch`, take actions back.
+
+::
+
+    world = World(scenario)
+    world.stop_at(60.0)
+    while (batch := world.advance()) is not None:
+        ...                                   # replay batch.events; choose from batch.mask
+        rewards = world.apply(actions)        # Table 5 effects, Table 6 rewards
+
+The world never calls a controller.  Its SimPy processes: weather (clouds, gusts,
+storms), lightning, EMF faults, adversaries, the world tick (App. B's time step: links
+and swarms, lone bots, the decision step, energy, rewards, wind, clean-up), climbs and
+descents, the episode clock, arrivals and the trajectory sampler.  The tick pauses at
+the decision step without threads: it yields an event that only :meth:`World.apply`
+triggers, with urgent priority at the same instant, so the tick resumes before any other
+event of that instant and the order of operations is exactly that of an uninterrupted
+tick.  Every component draws from its own ``numpy.random.Generator``, spawned from
+``SeedSequence(scenario.seed)``; the ``swarms`` stream is left for the learners (spawned
+per swarm by :class:`ecosim.world.agents.Controllers`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import simpy
+from simpy.events import URGENT
+
+from ecosim.scenario.schema import Scenario
+from ecosim.world.adversaries import Adversaries
+from ecosim.world.boundary import (
+    ACTION_MASKS,
+    Batch,
+    EpisodeEnded,
+    Event,
+    Step,
+    Transition,
+    check_actions,
+)
+from ecosim.world.bots import SUPPORT_NAMES, WIRE, Bots
+from ecosim.world.climbs import Climbs
+from ecosim.world.clock import EpisodeClock
+from ecosim.world.decisions import IS_DANGER, DecisionStep, Perception, Senses
+from ecosim.world.geometry import Geometry, Towers
+from ecosim.world.hazards import EmfFaults, LightningStrikes
+from ecosim.world.lone import LoneBots
+from ecosim.world.strike_effects import StrikeEffects
+from ecosim.world.swarms import Swarm, SwarmRegistry
+from ecosim.world.weather import Weather
+
+__all__ = ["COMPONENTS", "World"]
+
+#: Components with their own random stream, in spawn order (spawn key = (index,)).
+COMPONENTS = (
+    "weather",
+    "lightning",
+    "emf",
+    "adversaries",
+    "towers",
+    "bots",
+    "swarms",
+    "episodes",
+    "arrivals",
+)
+
+_NO_INT = np.zeros(0, np.int64)
+
+
+class World:
+    """The ecosystem of one scenario, paused at each decision step.
+
+    Args:
+        scenario: a validated :class:`~ecosim.scenario.schema.Scenario`.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.dt = float(scenario.decision_step)
+        root = np.random.SeedSequence(scenario.seed)
+        self._ss = dict(zip(COMPONENTS, root.spawn(len(COMPONENTS))))
+        rng = {k: np.random.Generator(np.random.PCG64(ss)) for k, ss in self._ss.items()}
+        self.env = simpy.Environment()
+        #: what happened since the last batch, in order (handed out with each batch)
+        self.events: list[Event] = []
+        self.geometry = Geometry(scenario.world)
+        self.towers = Towers(
+            self.geometry, scenario.world.inspection_interval, rng["towers"], self.env
+        )
+        self.weather = Weather(
+            self.env, scenario.sunlight, scenario.wind, scenario.storms, rng["weather"]
+        )
+        self.bots = Bots(scenario.bots, self.geometry, rng["bots"])
+        self.strikes = StrikeEffects(
+            self.bots, scenario.lightning, lambda: self.registry.swarms.values(), rng["lightning"]
+        )
+        self.lightning = LightningStrikes(
+            self.env,
+            scenario.lightning,
+            self.geometry,
+            self.weather,
+            rng["lightning"],
+            self.strikes.strike,
+        )
+        self.emf = EmfFaults(self.env, scenario.emf, self.geometry, rng["emf"])
+        self.adversaries = Adversaries(
+            self.env, scenario.adversaries, self.geometry, self.bots, rng["adversaries"], self.dt
+        )
+        self.registry = SwarmRegistry(
+            self.bots,
+            scenario.bots.swarm,
+            scenario.bots.sensor_range,
+            self.events,
+            self._swarm_ended,
+        )
+        self.climbs = Climbs(
+            self.env,
+            self.bots,
+            self.geometry,
+            scenario.bots.speed,
+            lambda sid: sid in self.registry.swarms,
+        )
+        self.lone = LoneBots(self.bots, scenario.bots, self.geometry, self.registry, self.dt)
+        self.decisions = DecisionStep(
+            Senses(
+                self.bots,
+                self.geometry,
+                self.towers,
+                self.weather,
+                self.lightning,
+                self.emf,
+                self.adversaries,
+                self.climbs,
+            ),
+            scenario,
+            self.dt,
+        )
+        self.clock = EpisodeClock(
+            self.env, scenario.episode, self.dt, rng["episodes"], self._episode_end
+        )
+        self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
+        self._ep_reward = 0.0
+        self._ep_steps = 0
+        self._traj: list[tuple] = []
+        self._kinds = ["bot", *self.adversaries.kinds]
+        self.on_progress: Callable[[float], Any] | None = None
+        # the decision step in flight: the batch handed out and what the tick resumes with
+        self._asked: Batch | None = None
+        self._perceived: Perception | None = None
+        self._resume: simpy.Event | None = None
+        self._actions: np.ndarray = _NO_INT
+        self._rewards: np.ndarray = np.zeros(0)
+        self._flush = False
+        self._stopped = True
+        self.env.process(self._tick_loop())
+        self._arrivals_rng = rng["arrivals"]
+        if scenario.bots.arrival_rate > 0:
+            self.env.process(self._arrivals(scenario.bots.arrival_rate))
+        if scenario.output.trajectory_interval > 0:
+            self.env.process(self._sampler(scenario.output.trajectory_interval))
+
+    # -- the boundary ---------------------------------------------------------------------
+    @property
+    def now(self) -> float:
+        """Simulated time (s)."""
+        return float(self.env.now)
+
+    def seed_sequence(self, component: str) -> np.random.SeedSequence:
+        """The seed sequence of ``component`` (the learners spawn theirs from ``swarms``)."""
+        return self._ss[component]
+
+    @property
+    def rng_streams(self) -> dict[str, list[int]]:
+        """Component -> spawn key of its stream (learners: ``swarms`` key + their index)."""
+        return {k: list(ss.spawn_key) for k, ss in self._ss.items()}
+
+    def stop_at(self, until: float) -> None:
+        """Let :meth:`advance` run until simulated time ``until`` (exclusive of the tick at
+        ``until``; an episode ending exactly then is still delivered)."""
+        if self._asked is not None:
+            raise RuntimeError("apply() the actions of the batch handed out first")
+        until = float(until)
+        if until <= self.env.now:
+            raise ValueError(f"until ({until:g}) must be after the current time ({self.env.now:g})")
+        self._stopped = False
+        # a normal-priority stop, as simpy.Environment.run(until=...) makes it
+        stop = self.env.timeout(until - self.env.now)
+        stop.callbacks.append(self._stop)
+
+    def _stop(self, _event: simpy.Event) -> None:
+        self._stopped = True
+
+    def advance(self) -> Batch | None:
+        """Run to the next decision step or episode end; ``None`` once the stop time is
+        reached and every event has been handed out."""
+        if self._asked is not None:
+            raise RuntimeError("apply() the actions of the batch handed out first")
+        step = self.env.step
+        while True:
+            if self._asked is not None:
+                return self._asked
+            if self._flush:
+                self._flush = False
+                return self._events_only()
+            if self._stopped:
+                return self._events_only() if self.events else None
+            step()
+
+    def apply(self, actions: Any) -> np.ndarray:
+        """Carry out one Table 5 action per deciding swarm of the batch handed out (in its
+        order); return their Table 6 rewards.
+
+        Raises:
+            IllegalActionError: an action is not in A(s) (Table 7); nothing is applied.
+        """
+        batch = self._asked
+        if batch is None:
+            raise RuntimeError("no decision step in flight: call advance() first")
+        acts = np.asarray(actions, np.int64)
+        check_actions(batch, acts)
+        self._actions = acts
+        ev = self._resume
+        ev._ok, ev._value = True, None
+        self.env.schedule(ev, URGENT)  # resumes the tick before anything else at this instant
+        step = self.env.step
+        while self._asked is not None:
+            step()
+        return self._rewards
+
+    def _events_only(self) -> Batch:
+        return Batch(
+            float(self.env.now), self.take_events(), _NO_INT, _NO_INT, _NO_INT,
+            np.zeros((0, 12), np.int8), _NO_INT, np.zeros(0),
+        )
+
+    def take_events(self) -> list[Event]:
+        """Hand out (and forget) the events so far: for tools and tests that move the
+        world by hand (``world.registry.update(t)``) instead of through :meth:`advance`."""
+        events = self.events[:]
+        self.events.clear()  # the registry appends to this very list
+        return events
+
+    # -- the world tick -------------------------------------------------------------------
+    def _tick_loop(self):
+        every = max(1, round(0.25 / self.dt))
+        k = 0
+        while True:
+            t = self.env.now
+            self.climbs.lift(t)
+            self.registry.update(t)
+            self.lone.step(t)
+            deciding = [sw for sw in self.registry.swarms.values() if not sw.busy]
+            if deciding:
+                self._begin(deciding, t)
+                yield self._resume
+                self._finish(t)
+            else:
+                self.bots.energy(self.dt, self.weather.irradiance(t), t)
+            self._wind(t)
+            self.registry.remove_lost(t)
+            if self.on_progress is not None and k % every == 0:
+                self.on_progress(float(t))
+            k += 1
+            yield self.env.timeout(k * self.dt - self.env.now)
+
+    def _begin(self, deciding: list[Swarm], t: float) -> None:
+        """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
+        for sw in deciding:
+            if sw.step is not None:
+                self._count(sw.step)
+        p = self.decisions.perceive(deciding, t)
+        states = p.s.tolist()
+        for i, sw in enumerate(deciding):
+            if sw.step is not None:
+                self._close(sw, states[i])
+        self._perceived = p
+        self._resume = simpy.Event(self.env)
+        self._asked = Batch(
+            float(t),
+            self.take_events(),
+            np.fromiter((sw.id for sw in deciding), np.int64, len(deciding)),
+            p.s,
+            p.pc,
+            ACTION_MASKS[p.s],
+            p.size,
+            p.charge,
+            tuple(sw.id for sw in self.registry.swarms.values() if sw.busy),
+        )
+
+    def _finish(self, t: float) -> None:
+        """The rest of the tick once the actions are in: effects, energy, rewards."""
+        p, acts, dt, b = self._perceived, self._actions, self.dt, self.bots
+        k = len(acts)
+        states, pcs, chosen = p.s.tolist(), p.pc.tolist(), acts.tolist()
+        charges, sizes = p.charge.tolist(), p.size.tolist()
+        leader_uid = b.uid[p.leaders].tolist()
+        for i, sw in enumerate(p.swarms):
+            sw.step = Step(
+                states[i],
+                chosen[i],
+                0.0,
+                pcs[i],
+                t,
+                {"swarm": sw.id, "leader": leader_uid[i], "size": sizes[i], "charge": charges[i]},
+            )
+        effective = self.decisions.apply(p, acts, t)
+        self.counters["decisions"] += k
+        self.counters["time_in_danger"] += float(IS_DANGER[p.pc].sum()) * dt
+        # energy is spent before the rewards: they use the charge after the step
+        b.energy(dt, self.weather.irradiance(t), t)
+        r = self.decisions.rewards(p, acts, effective)
+        for sw, ri in zip(p.swarms, r.tolist()):
+            sw.step.r = ri
+        self._rewards = r
+        self._asked = self._perceived = self._resume = None
+
+    def _count(self, step: Step) -> None:
+        self._ep_steps += 1
+        self._ep_reward += step.r
+
+    def _close(self, sw: Swarm, s_next: int) -> None:
+        st = sw.step
+        self.events.append(Transition(sw.id, st.s, st.a, st.r, s_next, st.pc, st.t, st.extra))
+        sw.step = None
+
+    def _swarm_ended(self, sw: Swarm) -> None:
+        """A swarm ceases to exist: its step in flight ends in state 17."""
+        if sw.step is not None:
+            self._count(sw.step)
+            self._close(sw, 17)
+
+    def _episode_end(self, index: int, start: float, end: float) -> None:
+        ready = [sw for sw in self.registry.swarms.values() if sw.step is not None]
+        if ready:
+            p = self.decisions.perceive(ready, self.env.now)
+            for sw, s in zip(ready, p.s.tolist()):
+                self._count(sw.step)
+                self._close(sw, s)
+        mean = self._ep_reward / self._ep_steps if self._ep_steps else math.nan
+        self.events.append(EpisodeEnded(index, start, end, mean, self._ep_steps))
+        self._ep_reward, self._ep_steps = 0.0, 0
+        self.counters["episodes"] += 1
+        self._flush = True
+
+    def _wind(self, t: float) -> None:
+        b, w = self.bots, self.scenario.wind
+        if w.blow_off_chance <= 0 or not self.weather.high_winds(t):
+            return
+        exposed = np.flatnonzero(b.alive & (b.support == WIRE) & (b.shelter_until <= t))
+        if not len(exposed):
+            return
+        p_tick = 1.0 - (1.0 - w.blow_off_chance) ** self.dt
+        off = exposed[b.rng.random(len(exposed)) < p_tick]
+        if len(off):
+            self.counters["blown_off"] += len(off)
+            b.drop(off)
+            b.kill(off[b.rng.random(len(off)) < w.fall_kill_chance], "wind")
+
+    # -- arrivals -------------------------------------------------------------------------
+    def _arrivals(self, rate: float):
+        """New bots arrive at Poisson times (populations change: the world is non-stationary)."""
+        while True:
+            yield self.env.timeout(self._arrivals_rng.exponential(1.0 / rate))
+            self.bots.add(1, float(self.env.now))
+
+    # -- counts and records ---------------------------------------------------------------
+    @property
+    def stats(self) -> dict[str, Any]:
+        """Counts so far: swarms, losses by cause, inspections, decisions, hazards."""
+        b = self.bots
+        return {
+            **self.registry.stats,
+            "swarms_active": len(self.registry.swarms),
+            "bots_alive": int(b.alive.sum()),
+            "bots_arrived": b.arrived,
+            "bots_dormant": int((b.alive & b.dormant).sum()),
+            "bots_lost": dict(sorted(b.lost.items())),
+            "towers_inspected": self.towers.inspections,
+            "tower_overdue_time": float(self.towers.overdue_time),
+            "decisions": self.counters["decisions"],
+            "time_in_danger": self.counters["time_in_danger"],
+            "mounts": self.climbs.mounts,
+            "forced_dismounts": self.strikes.forced_dismounts,
+            "blown_off": self.counters["blown_off"],
+            "storms": self.weather.storms,
+            "lightning_strikes": self.lightning.strikes,
+            "emf_faults": self.emf.faults,
+            "emf_reported": self.emf.reports,
+            "adversary_attacks": self.adversaries.attacks,
+            "episodes": self.counters["episodes"],
+        }
+
+    def trajectory(self) -> pa.Table:
+        """Sampled positions (long format: t, kind, id, x, y, z, support)."""
+        return _trajectory_table(self._traj, self._kinds)
+
+    def take_trajectory(self) -> pa.Table:
+        """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
+        table, self._traj = _trajectory_table(self._traj, self._kinds), []
+        return table
+
+    def _sampler(self, interval: float):
+        k = 0
+        while True:
+            b, a, t = self.bots, self.adversaries, float(self.env.now)
+            i = np.flatnonzero(b.alive)
+            self._traj.append(
+                (t, 0, b.uid[i].astype(np.int32), b.x[i], b.y[i], b.z[i], b.support[i])
+            )
+            if a.n:
+                self._traj.append(
+                    (
+                        t,
+                        1,
+                        np.arange(a.n, dtype=np.int32),
+                        a.x.copy(),
+                        a.y.copy(),
+                        np.zeros(a.n),
+                        a.pop.astype(np.int8),
+                    )
+                )
+            k += 1
+            yield self.env.timeout(k * interval - self.env.now)
+
+
+def _trajectory_table(chunks: list[tuple], kinds: list[str]) -> pa.Table:
+    ts, kind, ids, xs, ys, zs, sup = [], [], [], [], [], [], []
+    for t, is_adv, i, x, y, z, s in chunks:
+        n = len(i)
+        ts.append(np.full(n, t))
+        ids.append(i)
+        xs.append(np.asarray(x, np.float32))
+        ys.append(np.asarray(y, np.float32))
+        zs.append(np.asarray(z, np.float32))
+        if is_adv:
+            kind.append(1 + np.asarray(s, np.int32))  # population index -> kind
+            sup.append(np.zeros(n, np.int32))
+        else:
+            kind.append(np.zeros(n, np.int32))
+            sup.append(np.asarray(s, np.int32))
+    cat = lambda parts: np.concatenate(parts) if parts else np.zeros(0)  # noqa: E731
+    kind_idx = cat(kind).astype(np.int32)
+    sup_idx = cat(sup).astype(np.int32)
+    return pa.table(
+        {
+            "t": pa.array(cat(ts).astype(float)),
+            "kind": pa.DictionaryArray.from_arrays(pa.array(kind_idx), pa.array(kinds)).cast(
+                pa.string()
+            ),
+            "id": pa.array(cat(ids).astype(np.int32)),
+            "x": pa.array(cat(xs).astype(np.float32)),
+            "y": pa.array(cat(ys).astype(np.float32)),
+            "z": pa.array(cat(zs).astype(np.float32)),
+            "support": pa.DictionaryArray.from_arrays(
+                pa.array(sup_idx), pa.array(list(SUPPORT_NAMES))
+            ).cast(pa.string()),
+        }
+    )
