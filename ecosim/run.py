@@ -339,7 +339,7 @@ class Run:
         self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
         keep_traj = sc.output.trajectory_interval > 0
         self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
-        self._take_events = getattr(sim, "take_events", None) if sc.output.events else None
+        self._take_events = getattr(sim, "take_records", None) if sc.output.events else None
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             for name, start in self.companion_starters.items():

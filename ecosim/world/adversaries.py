@@ -47,7 +47,7 @@ class Adversaries:
         rng: np.random.Generator,
         dt: float,
     ) -> None:
-        self.events = NULL_LOG
+        self.event_log = NULL_LOG
         self.env = env
         self.geometry = geometry
         self.bots = bots
@@ -140,7 +140,7 @@ class Adversaries:
             self.attacks += 1
             self.bots.drain(victims, self.attack_drain[a])
             killed = victims[self.rng.random(len(victims)) < self.kill_chance[a]]
-            self.events.emit("attack", t, self.x[a], self.y[a], adversary=a,
+            self.event_log.emit("attack", t, self.x[a], self.y[a], adversary=a,
                              victims=len(victims), killed=len(killed))
             self.bots.kill(killed, "adversary")
 

@@ -290,9 +290,14 @@ class TrajectorySampler:
         }, schema=TRAJECTORY_SCHEMA)
         self._chunks.append(table)
 
+    def peek(self) -> pa.Table:
+        """The samples so far as one table (kept)."""
+        if not self._chunks:
+            return TRAJECTORY_SCHEMA.empty_table()
+        self._chunks = [pa.concat_tables(self._chunks).combine_chunks()]
+        return self._chunks[0]
+
     def take(self) -> pa.Table:
         """The samples so far as one table; then forget them."""
-        chunks, self._chunks = self._chunks, []
-        if not chunks:
-            return TRAJECTORY_SCHEMA.empty_table()
-        return pa.concat_tables(chunks).combine_chunks()
+        table, self._chunks = self.peek(), []
+        return table

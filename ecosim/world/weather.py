@@ -49,7 +49,7 @@ class Weather:
         storms: Storms,
         rng: np.random.Generator,
     ) -> None:
-        self.events = NULL_LOG
+        self.event_log = NULL_LOG
         self.env = env
         self.sun = sun
         self.wind_cfg = wind
@@ -116,10 +116,10 @@ class Weather:
         while s.rate > 0:
             yield self.env.timeout(self.rng.exponential(1.0 / s.rate))
             self.storm = True
-            self.events.emit("storm_start", self.env.now)
+            self.event_log.emit("storm_start", self.env.now)
             self.storms += 1
             started, self.storm_started = self.storm_started, self.env.event()
             started.succeed()
             yield self.env.timeout(self.rng.exponential(s.duration))
             self.storm = False
-            self.events.emit("storm_end", self.env.now)
+            self.event_log.emit("storm_end", self.env.now)
