@@ -53,7 +53,7 @@ class Viewport:
         return c, r
 
     def length(self, metres: float) -> int:
-        return max(1, int(round(metres * self.scale)))
+        return max(1, round(metres * self.scale))
 
 
 def _bgr(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
@@ -341,5 +341,5 @@ def draw_frame(records: RunRecords, t: float) -> np.ndarray:
 def frame_times(start: float, stop: float, fps: float, speed: float) -> np.ndarray:
     """Simulated times of the frames of a video from ``start`` to ``stop``."""
     step = speed / fps
-    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    n = math.floor((stop - start) / step + 1e-9) + 1
     return start + step * np.arange(max(n, 1))

@@ -88,9 +88,11 @@ def write_summary(run_dir: str | Path, out: str | Path | None = None) -> Path:
         et = ev.column("t").to_numpy()
         dead = kind == "death"
         causes = np.array(ev.column("cause").to_pylist(), dtype=object)[dead]
+        end = max(float(et.max()) if len(et) else 0.0, world.duration)
         for c in sorted(set(causes.tolist()) - {None}):
             tt = np.sort(et[dead][causes == c])
-            ax[3].step(np.r_[0, tt], np.arange(len(tt) + 1), where="post", label=c)
+            ax[3].step(np.r_[0, tt, end], np.r_[np.arange(len(tt) + 1), len(tt)], where="post",
+                       label=c)
         if dead.any():
             ax[3].legend()
         ep = kind == "episode_end"

@@ -96,4 +96,4 @@ def _gif(drawer: Drawer, times: np.ndarray, tmp: Path, fps: float, on_frame) -> 
     it = frames()
     first = next(it)
     first.save(tmp, format="GIF", save_all=True, append_images=it,
-               duration=max(20, int(round(1000 / fps))), loop=0, optimize=False)
+               duration=max(20, round(1000 / fps)), loop=0, optimize=False)

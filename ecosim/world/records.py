@@ -211,9 +211,10 @@ class TrajectorySampler:
         self.adversaries = adversaries
         self.interval = float(interval)
         self.kinds = ["bot", *adversaries.kinds]
-        self._state = np.full(64, -1, np.int8)  # by swarm id
+        # by swarm id; the last entry stays -1 (a swarm that has not decided yet)
+        self._state = np.full(64, -1, np.int8)
         self._action = np.full(64, -1, np.int8)
-        self._chunks: list[pa.Table] = []
+        self._chunks: list = []  # raw samples (tuples of arrays), or one built table
         if self.interval > 0:
             env.process(self._run())
 
@@ -223,8 +224,8 @@ class TrajectorySampler:
         if not len(swarm_ids):
             return
         top = int(swarm_ids.max())
-        if top >= len(self._state):
-            grow = max(top + 1, 2 * len(self._state)) - len(self._state)
+        if top >= len(self._state) - 1:
+            grow = max(top + 2, 2 * len(self._state)) - len(self._state)
             self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])
             self._action = np.concatenate([self._action, np.full(grow, -1, np.int8)])
         self._state[swarm_ids] = s
@@ -238,64 +239,95 @@ class TrajectorySampler:
             yield self.env.timeout(k * self.interval - self.env.now)
 
     def sample(self, t: float) -> None:
-        """Record every living bot and every adversary at time ``t``."""
-        from ecosim.world.bots import RECHARGE, SHUTDOWN, SUPPORT_NAMES  # bots import this module
+        """Record every living bot and every adversary at time ``t``.
+
+        Only numpy copies here (a sample costs tens of microseconds); the Arrow table is
+        built once per :meth:`take`, for all the samples it hands out.
+        """
+        from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
 
         b, a = self.bots, self.adversaries
         i = np.flatnonzero(b.alive)
-        n = len(i)
         sw = b.swarm[i]
         member = sw >= 0
         leaders = np.fromiter((s.leader for s in self.registry.swarms.values()), np.int64)
         is_leader = np.zeros(b.n, bool)
         is_leader[leaders[leaders >= 0]] = True
-        known = np.where(member, np.minimum(sw, len(self._state) - 1), 0)
-        fresh = member & (sw < len(self._state))
-        state = np.where(fresh, self._state[known], -1).astype(np.int8)
-        action = np.where(fresh, self._action[known], -1).astype(np.int8)
+        known = np.where(sw < len(self._state), sw, -1)  # -1: the sentinel, never decided
+        act = b.activity[i]
         dormant = b.dormant[i]
-        lone_action = np.where(dormant, 2, np.where(b.activity[i] == RECHARGE, 1, 3))
-        lone_action = np.where(b.activity[i] == SHUTDOWN, 2, lone_action)
-        state = np.where(member, state, LONE_STATE).astype(np.int8)
-        action = np.where(member, action, lone_action).astype(np.int8)
-        m = a.n
-        ids = np.concatenate([b.uid[i], np.arange(m)]).astype(np.int32)
-        kind = np.concatenate([np.zeros(n, np.int32), 1 + a.pop.astype(np.int32)])
-        support = np.concatenate([b.support[i].astype(np.int32), np.zeros(m, np.int32)])
-        undecided = state < 0
-        adv = np.ones(m, bool)
-        table = pa.table({
-            "t": pa.array(np.full(n + m, t)),
-            "kind": pa.DictionaryArray.from_arrays(pa.array(kind), pa.array(self.kinds))
-            .cast(pa.string()),
-            "id": pa.array(ids),
-            "x": pa.array(np.concatenate([b.x[i], a.x]).astype(np.float32)),
-            "y": pa.array(np.concatenate([b.y[i], a.y]).astype(np.float32)),
-            "z": pa.array(np.concatenate([b.z[i], np.zeros(m)]).astype(np.float32)),
-            "support": pa.DictionaryArray.from_arrays(pa.array(support),
-                                                      pa.array(list(SUPPORT_NAMES)))
-            .cast(pa.string()),
-            "swarm": pa.array(np.concatenate([sw, np.zeros(m)]).astype(np.int32),
-                              mask=np.concatenate([~member, adv])),
-            "leader": pa.array(np.concatenate([is_leader[i], np.zeros(m, bool)]),
-                               mask=np.concatenate([np.zeros(n, bool), adv])),
-            "charge": pa.array(np.concatenate([b.charge[i], np.zeros(m)]).astype(np.float32),
-                               mask=np.concatenate([np.zeros(n, bool), adv])),
-            "state": pa.array(np.concatenate([state, np.zeros(m, np.int8)]),
-                              mask=np.concatenate([undecided, adv])),
-            "action": pa.array(np.concatenate([action, np.zeros(m, np.int8)]),
-                               mask=np.concatenate([undecided, adv])),
-            "dormant": pa.array(np.concatenate([dormant, np.zeros(m, bool)]),
-                                mask=np.concatenate([np.zeros(n, bool), adv])),
-        }, schema=TRAJECTORY_SCHEMA)
-        self._chunks.append(table)
+        lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
+        self._chunks.append((
+            t, b.uid[i], b.x[i], b.y[i], b.z[i], b.support[i], sw, is_leader[i], b.charge[i],
+            np.where(member, self._state[known], LONE_STATE),
+            np.where(member, self._action[known], lone_action), dormant,
+            a.pop.copy(), a.x.copy(), a.y.copy(),
+        ))
 
     def peek(self) -> pa.Table:
         """The samples so far as one table (kept)."""
         if not self._chunks:
             return TRAJECTORY_SCHEMA.empty_table()
-        self._chunks = [pa.concat_tables(self._chunks).combine_chunks()]
+        if not isinstance(self._chunks[0], pa.Table) or len(self._chunks) > 1:
+            self._chunks = [self._table(self._chunks)]
         return self._chunks[0]
+
+    def _table(self, chunks: list) -> pa.Table:
+        from ecosim.world.bots import SUPPORT_NAMES
+
+        tables = [c for c in chunks if isinstance(c, pa.Table)]
+        raw = [c for c in chunks if not isinstance(c, pa.Table)]
+        if raw:
+            tables.append(self._build(raw, SUPPORT_NAMES))
+        return pa.concat_tables(tables).combine_chunks() if len(tables) > 1 else tables[0]
+
+    def _build(self, raw: list[tuple], support_names: tuple[str, ...]) -> pa.Table:
+        cat = np.concatenate
+        n_b = np.array([len(c[1]) for c in raw])
+        n_a = np.array([len(c[12]) for c in raw])
+        t_s = np.array([c[0] for c in raw], float)
+        # per sample: its bots, then its adversaries
+        bot_t, adv_t = np.repeat(t_s, n_b), np.repeat(t_s, n_a)
+        nb, na = int(n_b.sum()), int(n_a.sum())
+        order = np.argsort(np.r_[np.repeat(np.arange(len(raw)), n_b) * 2,
+                                 np.repeat(np.arange(len(raw)), n_a) * 2 + 1], kind="stable")
+
+        def col(k: int, dtype, adv: np.ndarray | None = None) -> np.ndarray:
+            bots = cat([c[k] for c in raw]).astype(dtype, copy=False) if nb else np.zeros(0, dtype)
+            other = np.zeros(na, dtype) if adv is None else adv.astype(dtype, copy=False)
+            return np.r_[bots, other][order]
+
+        adv_x = cat([c[13] for c in raw]) if na else np.zeros(0)
+        adv_y = cat([c[14] for c in raw]) if na else np.zeros(0)
+        adv_kind = 1 + (cat([c[12] for c in raw]) if na else np.zeros(0, np.int64))
+        is_adv = np.r_[np.zeros(nb, bool), np.ones(na, bool)][order]
+        state = col(9, np.int8)
+        undecided = (state < 0) | is_adv
+        swarm = col(6, np.int32)
+        kind = np.r_[np.zeros(nb, np.int32), adv_kind.astype(np.int32)][order]
+        uid_adv = cat([np.arange(len(c[12])) for c in raw]) if na else None
+
+        def masked(v: np.ndarray, mask: np.ndarray) -> pa.Array:
+            return pa.array(v, mask=mask)
+
+        return pa.table({
+            "t": pa.array(np.r_[bot_t, adv_t][order]),
+            "kind": pa.DictionaryArray.from_arrays(pa.array(kind), pa.array(self.kinds))
+            .cast(pa.string()),
+            "id": pa.array(col(1, np.int32, uid_adv)),
+            "x": pa.array(col(2, np.float32, adv_x)),
+            "y": pa.array(col(3, np.float32, adv_y)),
+            "z": pa.array(col(4, np.float32)),
+            "support": pa.DictionaryArray.from_arrays(pa.array(col(5, np.int32)),
+                                                      pa.array(list(support_names)))
+            .cast(pa.string()),
+            "swarm": masked(swarm, (swarm < 0) | is_adv),
+            "leader": masked(col(7, bool), is_adv),
+            "charge": masked(col(8, np.float32), is_adv),
+            "state": masked(state, undecided),
+            "action": masked(col(10, np.int8), undecided),
+            "dormant": masked(col(11, bool), is_adv),
+        }, schema=TRAJECTORY_SCHEMA)
 
     def take(self) -> pa.Table:
         """The samples so far as one table; then forget them."""

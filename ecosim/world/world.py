@@ -316,7 +316,7 @@ class World:
                 t,
                 {"swarm": sw.id, "leader": leader_uid[i], "size": sizes[i], "charge": charges[i]},
             )
-        self.sampler.decided(np.fromiter((sw.id for sw in p.swarms), np.int64, k), p.s, acts)
+        self.sampler.decided(self._asked.swarms, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
         self.counters["time_in_danger"] += float(IS_DANGER[p.pc].sum()) * dt
