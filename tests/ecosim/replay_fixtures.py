@@ -44,18 +44,18 @@ def world() -> WorldView:
 def bot_rows(t: float) -> list[dict]:
     x1 = 200.0 + 5.0 * t
     return [
-        dict(kind="bot", id=1, x=x1, y=500.0, z=30.0, support="wire", swarm=3, leader=True,
-             charge=0.8, state=11, action=3, dormant=False),
-        dict(kind="bot", id=2, x=x1 - 20.0, y=500.0, z=30.0, support="wire", swarm=3,
-             leader=False, charge=0.6, state=11, action=3, dormant=False),
-        dict(kind="bot", id=5, x=300.0, y=200.0, z=0.0, support="ground", swarm=None,
-             leader=False, charge=0.25, state=17, action=1, dormant=False),
-        dict(kind="bot", id=6, x=700.0, y=800.0, z=0.0, support="ground", swarm=None,
-             leader=False, charge=0.0, state=17, action=2, dormant=True),
-        dict(kind="bot", id=7, x=200.0, y=500.0, z=min(30.0, t), support="tower", swarm=4,
-             leader=True, charge=0.9, state=13, action=11, dormant=False),
-        dict(kind="fox", id=0, x=100.0 + t, y=900.0, z=0.0, support="ground", swarm=None,
-             leader=None, charge=None, state=None, action=None, dormant=None),
+        {"kind": "bot", "id": 1, "x": x1, "y": 500.0, "z": 30.0, "support": "wire", "swarm": 3, "leader": True,
+             "charge": 0.8, "state": 11, "action": 3, "dormant": False},
+        {"kind": "bot", "id": 2, "x": x1 - 20.0, "y": 500.0, "z": 30.0, "support": "wire", "swarm": 3,
+             "leader": False, "charge": 0.6, "state": 11, "action": 3, "dormant": False},
+        {"kind": "bot", "id": 5, "x": 300.0, "y": 200.0, "z": 0.0, "support": "ground", "swarm": None,
+             "leader": False, "charge": 0.25, "state": 17, "action": 1, "dormant": False},
+        {"kind": "bot", "id": 6, "x": 700.0, "y": 800.0, "z": 0.0, "support": "ground", "swarm": None,
+             "leader": False, "charge": 0.0, "state": 17, "action": 2, "dormant": True},
+        {"kind": "bot", "id": 7, "x": 200.0, "y": 500.0, "z": min(30.0, t), "support": "tower", "swarm": 4,
+             "leader": True, "charge": 0.9, "state": 13, "action": 11, "dormant": False},
+        {"kind": "fox", "id": 0, "x": 100.0 + t, "y": 900.0, "z": 0.0, "support": "ground", "swarm": None,
+             "leader": None, "charge": None, "state": None, "action": None, "dormant": None},
     ]
 
 

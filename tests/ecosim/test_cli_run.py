@@ -113,6 +113,9 @@ def test_sigint_leaves_readable_files_and_an_interrupted_manifest(tmp_path: Path
     assert [f.name for f in files] == [f"episode-{i:06d}.parquet" for i in range(len(files))]
     assert sum(pq.read_table(f).num_rows for f in files) == man["counts"]["rows"]
     assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
+    events = pq.read_table(run_dir / "events.parquet").to_pandas()
+    assert (events["kind"] == "episode_end").sum() >= len(files)
+    assert (run_dir / "summary.png").stat().st_size > 0  # drawn from what was written
     assert not list(run_dir.rglob("*.tmp"))
     assert out.startswith("run interrupted: storm")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
@@ -38,7 +39,7 @@ def test_mp4_read_back_with_opencv(run_dir: Path, tmp_path: Path) -> None:
     cap.release()
     assert len(frames) == 41
     assert frames[0].shape == (FRAME["height"], FRAME["width"], 3)
-    diffs = [np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(frames, frames[1:])]
+    diffs = [np.abs(a.astype(int) - b.astype(int)).mean() for a, b in itertools.pairwise(frames)]
     assert sum(d > 0.05 for d in diffs) >= 10  # the bots move every second of sim time
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries left
 
@@ -133,6 +134,6 @@ def test_html_into_a_folder_is_refused(run_dir: Path, tmp_path: Path, capsys) ->
 def test_real_command_no_traceback(run_dir: Path) -> None:
     """The installed `ecosim replay` prints one error line, no traceback, for --from after --to."""
     p = subprocess.run([sys.executable, "-m", "ecosim", "replay", str(run_dir), "--from", "9",
-                        "--to", "1"], capture_output=True, text=True, timeout=120)
+                        "--to", "1"], capture_output=True, text=True, timeout=120, check=False)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr and p.stderr.strip() == "error: --from 9 is after --to 1"

@@ -1,0 +1,79 @@
+"""A real `ecosim run`: events readable by pandas, DuckDB and polars, summary.png, then replay."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import duckdb
+import pandas as pd
+import polars as pl
+import pyarrow.parquet as pq
+import pytest
+
+from ecosim.replay import load
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow
+
+
+def _ecosim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ecosim", *args], capture_output=True,
+                          text=True, timeout=600, check=False)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("runs")
+    p = _ecosim("run", str(ROOT / "scenarios" / "storm.yaml"), "--duration", "40", "--out",
+                str(out), "-q")
+    assert p.returncode == 0, p.stderr
+    (d,) = list(out.iterdir())
+    return d
+
+
+def test_events_read_by_pandas_duckdb_polars(run_dir: Path) -> None:
+    """events.parquet and trajectories.parquet open in all three, with the same counts."""
+    ev = run_dir / "events.parquet"
+    n_pd = pd.read_parquet(ev)["kind"].value_counts().sort_index()
+    n_duck = duckdb.sql(f"SELECT kind, count(*) AS n FROM '{ev}' GROUP BY kind ORDER BY kind").df()
+    n_pl = pl.read_parquet(ev).group_by("kind").len().sort("kind")
+    assert n_pd.tolist() == n_duck["n"].tolist() == n_pl["len"].to_list()
+    assert {"storm_start", "episode_end", "swarm_formed", "inspection"} <= set(n_pd.index)
+    tr = run_dir / "trajectories.parquet"
+    leaders = duckdb.sql(f"SELECT t, swarm, sum(leader::INT) AS k FROM '{tr}' "
+                         "WHERE swarm IS NOT NULL GROUP BY t, swarm").df()
+    assert (leaders["k"] == 1).all()
+    assert pl.read_parquet(tr).filter(pl.col("kind") == "bot")["charge"].null_count() == 0
+
+
+def test_summary_png_written(run_dir: Path) -> None:
+    """`ecosim run` drew RUN/summary.png (a real PNG of a sensible size)."""
+    img = cv2.imread(str(run_dir / "summary.png"))
+    assert img is not None and img.shape[0] > 400 and img.shape[1] > 800 and img.std() > 10
+
+
+def test_no_plots(tmp_path: Path) -> None:
+    """--no-plots: no summary.png."""
+    p = _ecosim("run", str(ROOT / "scenarios" / "calm.yaml"), "--duration", "4", "--out",
+                str(tmp_path), "-q", "--no-plots")
+    assert p.returncode == 0, p.stderr
+    (d,) = list(tmp_path.iterdir())
+    assert not (d / "summary.png").exists() and (d / "events.parquet").exists()
+
+
+def test_replay_of_a_real_run(run_dir: Path, tmp_path: Path) -> None:
+    """`ecosim replay` of the run: the mp4 has the frames asked for; the page is written."""
+    p = _ecosim("replay", str(run_dir), "--video", str(tmp_path / "r.mp4"), "--html",
+                str(tmp_path / "r.html"), "--from", "5", "--to", "25", "--fps", "10",
+                "--speed", "4")
+    assert p.returncode == 0, p.stderr
+    cap = cv2.VideoCapture(str(tmp_path / "r.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 51
+    cap.release()
+    assert (tmp_path / "r.html").stat().st_size < 5e6
+    rec = load(run_dir)
+    assert rec.has_events and not rec.notes and rec.end == pytest.approx(39.0)
+    assert pq.read_table(run_dir / "events.parquet").num_rows == len(rec.ev_t)
