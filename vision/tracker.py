@@ -33,13 +33,13 @@ import simpy.rt
 
 import learning
 from learning.records import Manifest, write_ethogram
-from vision.cameras import Camera, open_camera, parse_source
+from vision.cameras import Camera
 from vision.config import VisionConfig, parse_vision
+from vision.devices import open_devices
 from vision.emulator import EmulatedController
-from vision.errors import CameraError, ServoError, VisionError
-from vision.motion import MotionDetector, direction
-from vision.rig import RigSpec
-from vision.servo import Servo, ServoSpec, open_servo
+from vision.errors import ServoError, VisionError
+from vision.motion import direction
+from vision.servo import Servo
 from vision.state import LOST, reward, state
 
 __all__ = ["Tracker", "run_tracker"]
@@ -167,74 +167,9 @@ class Tracker:
     # -- set-up ---------------------------------------------------------------------------
     def _open(self) -> None:
         c = self.cfg
-        kind, _ = parse_source(c.camera.source)
-        if self.ftrt and (kind == "device" or c.servo.port != "emulated"):
-            raise VisionError(
-                "--faster-than-real-time needs a synthetic or file camera and the emulated servo "
-                f"(got camera {c.camera.source!r}, servo {c.servo.port!r})"
-            )
-        self.env = simpy.Environment() if self.ftrt else simpy.rt.RealtimeEnvironment(strict=False)
-        env = self.env
-        spec = ServoSpec(
-            neutral_us=c.servo.neutral_us,
-            us_per_degree=c.servo.us_per_degree,
-            min_us=c.servo.min_us,
-            max_us=c.servo.max_us,
-        )
-        port = c.servo.port
-        if port == "emulated":
-            self.emulator = EmulatedController(
-                spec, servo_speed_dps=c.servo.servo_speed_dps, clock=lambda: env.now
-            )
-            port = self.emulator.port
-        self.servo = open_servo(
-            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate
-        )
-        if c.servo.protocol == "maestro" and c.servo.maestro_speed:
-            self.servo.set_speed(c.servo.maestro_speed)
-        self.servo.neutral()
-        self._sync()
-        self.sign = -1.0 if c.servo.invert else 1.0
-        em, servo = self.emulator, self.servo
-        pan = (
-            (lambda t: self.sign * em.angle_at(t, c.servo.channel))
-            if em
-            else (lambda t: self.sign * servo.angle)
-        )
-        rig = RigSpec(
-            width=c.camera.width,
-            height=c.camera.height,
-            fov_deg=c.rig.fov_deg,
-            pan_range_deg=max(abs(spec.min_deg), abs(spec.max_deg)),
-            tempo_bpm=c.rig.tempo_bpm,
-            swing_deg=c.rig.swing_deg,
-            arm_deg=c.rig.arm_deg,
-            pivot_deg=c.rig.pivot_deg,
-            pivot_below_px=c.rig.pivot_below_px,
-            disc_radius_px=c.rig.disc_radius_px,
-            noise_sigma=c.rig.noise_sigma,
-        )
-        self.camera = open_camera(
-            c.camera.source,
-            rig=rig,
-            pan=pan,
-            rng=self.rng_rig,
-            fps=c.camera.fps,
-            stall_timeout=c.camera.stall_timeout,
-            fail_after=c.rig.fail_after_frames,
-        )
-        self.W = self.camera.width
-        if self.W % 2:
-            raise CameraError(
-                f"camera {self.camera.name} gives an odd width {self.W}; Alg. 1 needs an even W"
-            )
-        self.detector = MotionDetector(
-            self.camera.width,
-            self.camera.height,
-            noise_threshold=c.motion.noise_threshold,
-            moving_fraction=c.motion.moving_fraction,
-            min_pixels=c.motion.min_pixels,
-        )
+        d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
+        self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
+        self.sign, self.W, self.detector = d.sign, d.W, d.detector
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
         # Whole-degree steps are int labels (int64 in the ethogram); others are written as text.
         self.actions = tuple(int(a) if float(a).is_integer() else float(a) for a in c.actions_deg)
