@@ -44,6 +44,7 @@ def _child(
     scenario_text: str | None,
     stop: Any,
     progress: Any,
+    record: str | None = None,
 ) -> None:
     # SIGTERM and SIGINT end the run cleanly (neutral servo, manifest "interrupted").
     def _stop(signum: int, frame: Any) -> None:
@@ -63,6 +64,7 @@ def _child(
         scenario_text=scenario_text,
         progress=_QueueProgress(progress) if progress is not None else None,
         stop=stop,
+        record=record,
     )
     if progress is not None:
         progress.put({"final": True, **summary})
@@ -130,6 +132,7 @@ def spawn_tracker(
     scenario: str = "tracker",
     scenario_text: str | None = None,
     progress: bool = False,
+    record: str | Path | None = None,
 ) -> TrackerProcess:
     """Start the tracker as its own OS process; return at once with a handle.
 
@@ -144,10 +147,15 @@ def spawn_tracker(
         scenario: scenario name for the records.
         scenario_text: the scenario file's text for the manifest.
         progress: open a queue of progress counters (``handle.progress``).
+        record: write the annotated camera frames to this ``.mp4`` (checked here).
     """
     from vision.config import parse_vision
 
     parse_vision(section)  # fail fast, in the caller, on a bad section
+    if record is not None:
+        from vision.recording import check_record_path
+
+        record = str(check_record_path(record).resolve())
     run_dir = Path(run_dir)
     if (run_dir / MANIFEST).exists():
         # Another run's directory (``ecosim run`` passes its own): never overwrite its
@@ -169,6 +177,7 @@ def spawn_tracker(
             scenario_text,
             stop,
             q,
+            record,
         ),
     )
     p.start()

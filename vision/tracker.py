@@ -39,6 +39,7 @@ from vision.devices import open_devices
 from vision.emulator import EmulatedController
 from vision.errors import ServoError, VisionError
 from vision.motion import direction
+from vision.recording import TrackerRecorder
 from vision.servo import Servo
 from vision.state import LOST, reward, state
 
@@ -108,6 +109,8 @@ class Tracker:
         scenario_text: the scenario file's text, kept in the manifest.
         progress: called about twice a simulated second with a dict of counters.
         stop: an event (threading or multiprocessing); when set the run ends "interrupted".
+        record: write the annotated camera frames to this ``.mp4``
+            (:mod:`vision.recording`).
     """
 
     def __init__(
@@ -121,8 +124,11 @@ class Tracker:
         scenario_text: str | None = None,
         progress: Callable[[dict[str, Any]], None] | None = None,
         stop: Any = None,
+        record: str | Path | None = None,
     ) -> None:
         self.cfg = parse_vision(config)
+        self.record = record
+        self.recorder: TrackerRecorder | None = None
         self.run_dir = Path(run_dir)
         self.seed = int(seed)
         self.ftrt = bool(faster_than_real_time)
@@ -171,6 +177,9 @@ class Tracker:
         self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
         self.sign, self.W, self.detector = d.sign, d.W, d.detector
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
+        if self.record is not None:
+            self.recorder = TrackerRecorder(self.record, self.camera.fps, self.W,
+                                            c.camera.height)
         # Whole-degree steps are int labels (int64 in the ethogram); others are written as text.
         self.actions = tuple(int(a) if float(a).is_integer() else float(a) for a in c.actions_deg)
 
@@ -257,6 +266,9 @@ class Tracker:
                         self.rewards.append((now, -penalty))
                         self.counts["lost"] += 1
                         pending = None
+            if self.recorder is not None:
+                self.recorder.add(frame, self.detector.j3(), m,
+                                  direction(xs[-2], xs[-1]) if len(xs) >= 2 else None, servo.angle)
             if len(xs) >= 2:
                 x_ab, x_bc = xs[-2], xs[-1]
                 dirn = direction(x_ab, x_bc)  # §9: three consecutive frames
@@ -363,6 +375,8 @@ class Tracker:
                 self.emulator.close()
             if self.camera is not None:
                 self.camera.close()
+            if self.recorder is not None:
+                self.recorder.close()
             if writer is not None:
                 writer.close()
                 if writer.error is not None and status == "complete":
@@ -411,6 +425,8 @@ class Tracker:
             "truth_mean_reward": float(np.mean(self.truth_rewards)) if self.truth_rewards else None,
             "truth_in_view": self.truth_in_view / n if self.truth_rewards else None,
             "lateness": lateness,
+            "record": None if self.recorder is None else {
+                "file": str(self.recorder.path), "frames": self.recorder.frames},
         }
 
 
@@ -425,6 +441,7 @@ def run_tracker(
     scenario_text: str | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
     stop: Any = None,
+    record: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run the tracker in this process and return its summary (for sweeps and tests).
 
@@ -438,6 +455,7 @@ def run_tracker(
         scenario_text: the scenario file's text, for the manifest.
         progress: callback receiving progress counters.
         stop: an event that ends the run early (status ``interrupted``).
+        record: write the annotated camera frames to this ``.mp4``.
 
     Returns:
         The summary: ``status`` (``complete``/``failed``/``interrupted``), ``reason``,
@@ -453,4 +471,5 @@ def run_tracker(
         scenario_text=scenario_text,
         progress=progress,
         stop=stop,
+        record=record,
     ).run(duration)

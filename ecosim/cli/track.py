@@ -18,6 +18,7 @@ from learning.records import new_run_dir
 from vision.config import TrackerScenario, parse_vision
 from vision.errors import VisionError
 from vision.process import spawn_tracker
+from vision.recording import check_record_path
 
 __all__ = ["register", "track"]
 
@@ -77,6 +78,8 @@ def summary_text(s: dict[str, Any]) -> str:
             )
         )
     rows.append(("files", f"{s['run_dir']}/  (manifest.json, ethograms/)"))
+    if s.get("record"):
+        rows.append(("video", f"{s['record']['file']} ({s['record']['frames']} frames)"))
     head = f"track {s['status']}: method {s['method']}, seed {s['seed']}"
     if s.get("reason"):
         head += f": {s['reason']}"
@@ -110,6 +113,9 @@ def track(
     out: Annotated[Path, typer.Option(help="Parent folder of the run directory.")] = Path("runs"),
     seed: Annotated[int | None, typer.Option(min=0, help="Override the scenario's seed.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live progress line.")] = False,
+    record: Annotated[Path | None, typer.Option(
+        help="Write the camera frames to FILE.mp4 with the motion image, centroid, "
+             "direction and servo angle drawn over them.")] = None,
 ) -> None:
     """Track the metronome (or any moving target) with a camera on a servo, learning as it goes."""
     try:
@@ -139,6 +145,8 @@ def track(
             "--faster-than-real-time needs the synthetic rig or a file camera and "
             f"--servo emulated (got camera {cfg.camera.source!r}, servo {cfg.servo.port!r})"
         )
+    if record is not None:
+        check_record_path(record)  # before anything is written
     seed_ = sc.seed if seed is None else seed
     run_dir = new_run_dir(out, f"{sc.name}-track-seed{seed_}", fallback="tracker")
     handle = spawn_tracker(
@@ -150,6 +158,7 @@ def track(
         scenario=sc.name,
         scenario_text=read_text(file),
         progress=True,
+        record=record,
     )
     live = not quiet and sys.stderr.isatty()
     final: dict[str, Any] | None = None
