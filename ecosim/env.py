@@ -84,7 +84,8 @@ def parallel_env(
         seed: the run's seed (default: the scenario's); ``reset(seed=...)`` overrides it.
         max_time: simulated seconds after which every agent is truncated (default: the
             scenario's duration).
-        render_mode: only ``None`` for now (the world's picture is not drawn yet).
+        render_mode: ``None`` or ``"rgb_array"`` (:meth:`EcosimParallelEnv.render` returns
+            the world now as an RGB image, drawn as ``ecosim replay`` draws a run).
         illegal_actions: ``"raise"`` (default) or ``"first"`` (replace an action outside
             the mask by the first action of A(s)).
         **overrides: scenario keys, validated as in a scenario file: a section as a dict
@@ -105,17 +106,17 @@ def parallel_env(
             math.isfinite(max_time) and max_time > 0
         ):
             raise EnvArgumentError(f"max_time must be a positive number of seconds (got {max_time!r})")
-    if render_mode is not None:
+    if render_mode not in (None, *EcosimParallelEnv.metadata["render_modes"]):
         raise EnvArgumentError(
-            f"render_mode {render_mode!r} is not available: the ecosystem env has no picture"
-            " yet; use render_mode=None"
+            f"render_mode {render_mode!r} is not available: use None or 'rgb_array'"
         )
     if illegal_actions not in _ILLEGAL:
         raise EnvArgumentError(
             f"illegal_actions must be one of {', '.join(_ILLEGAL)} (got {illegal_actions!r})"
         )
     return EcosimParallelEnv(
-        sc, max_time=float(max_time or sc.duration), illegal_actions=illegal_actions
+        sc, max_time=float(max_time or sc.duration), illegal_actions=illegal_actions,
+        render_mode=render_mode,
     )
 
 
@@ -194,12 +195,13 @@ class EcosimParallelEnv(ParallelEnv):
             knowledge that travels with bots (App. A), as ``ecosim run`` does.
     """
 
-    metadata = {"name": "ecosim_v0", "render_modes": [], "is_parallelizable": True}
+    metadata = {"name": "ecosim_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(self, scenario: Scenario, *, max_time: float, illegal_actions: str = "raise"):
+    def __init__(self, scenario: Scenario, *, max_time: float, illegal_actions: str = "raise",
+                 render_mode: str | None = None):
         self.scenario = scenario
         self.max_time = float(max_time)
-        self.render_mode = None
+        self.render_mode = render_mode
         self.illegal_actions = illegal_actions
         self.agents: list[str] = []
         self.possible_agents: list[str] = []
@@ -280,9 +282,16 @@ class EcosimParallelEnv(ParallelEnv):
             self.agents = []
         return obs, rewards, terminations, truncations, infos
 
-    def render(self) -> None:
-        """Not available yet (``render_mode`` must be None)."""
-        raise EnvArgumentError("the ecosystem env has no picture yet (render_mode=None)")
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the world now, RGB ``uint8`` (720 x 960 x 3),
+        drawn by :mod:`ecosim.replay` (the symbols of ``ecosim replay``); else ``None``."""
+        if self.render_mode is None:
+            return None
+        if self.world is None:
+            raise RuntimeError("call reset() before render()")
+        from ecosim.replay.live import render
+
+        return render(self.world)
 
     def close(self) -> None:
         """Drop the world."""

@@ -132,6 +132,8 @@ class RunRecords:
     status: str = "complete"
     notes: list[str] = dataclasses.field(default_factory=list)
     has_events: bool = True
+    #: counts that override those counted from the events (a live world's picture)
+    counters: dict[str, Any] | None = None
 
     # -- building -------------------------------------------------------------------
     @classmethod

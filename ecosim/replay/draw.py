@@ -145,7 +145,7 @@ class Drawer:
         return img
 
     def _legend(self, img: np.ndarray) -> None:
-        x0, y = FRAME["map"] + 14, 230
+        x0, y = FRAME["map"] + 14, 270
         rows = [
             ("ground bot (swarm colour)", lambda c, r: _symbol(img, c, r, 0, swarm_colour(0))),
             ("on a tower", lambda c, r: _symbol(img, c, r, 1, swarm_colour(1))),
@@ -312,6 +312,8 @@ class Drawer:
         strikes = int(np.searchsorted(self.strike_t, t, side="right"))
         insp = int(np.searchsorted(self.inspected_in_run, t, side="right"))
         lost = int(np.searchsorted(self.death_t, t, side="right"))
+        if rec.counters is not None:  # a live world: its own counts
+            strikes, insp, lost = (rec.counters[k] for k in ("strikes", "inspections", "lost"))
         w = rec.world
         lines = [
             (f"t = {t:7.1f} s" + (f" / {w.duration:g} s" if w.duration else ""), 0.6),
@@ -319,11 +321,11 @@ class Drawer:
             ("storm" if storm else ("night" if night else "day"), 0.45),
             (f"swarms {n_sw}   bots alive {len(bots)}", 0.45),
             (f"lone {int((sw < 0).sum())}   shut down {int(rec.dormant[idx].sum())}", 0.45),
-            (f"reward so far {reward:.1f}" + (f" ({reward / steps:.3f}/step)" if steps else ""),
-             0.45),
+            ((f"reward so far {reward:.1f}" + (f" ({reward / steps:.3f}/step)" if steps else ""))
+             if len(self.ep_t) or rec.counters is None else "reward so far n/a", 0.45),
             (f"strikes {strikes}  inspections {insp}  lost {lost}", 0.4),
         ]
-        if rec.status != "complete":
+        if rec.status not in ("complete", "live"):
             lines.append((f"run {rec.status}", 0.45))
         for text, scale in lines:
             cv2.putText(img, text, (x0, y), _FONT, scale, st["text"], 1, _AA)

@@ -148,6 +148,17 @@ class EventLog:
         if self.enabled:
             self._rows.append((kind, t if isinstance(t, np.ndarray) else float(t), x, y, fields))
 
+    def recent(self, since: float) -> EventLog:
+        """A log of the rows kept from time ``since`` on (for a live picture; nothing taken)."""
+        out = EventLog(self._clock)
+        for row in reversed(self._rows):
+            t = row[1]
+            if not isinstance(t, np.ndarray) and t < since:
+                break
+            out._rows.append(row)
+        out._rows.reverse()
+        return out
+
     def take(self) -> pa.Table:
         """The rows so far as a table (schema :data:`EVENT_SCHEMA`); then forget them."""
         rows, self._rows = self._rows, []
@@ -328,6 +339,15 @@ class TrajectorySampler:
             "action": masked(col(10, np.int8), undecided),
             "dormant": masked(col(11, bool), is_adv),
         }, schema=TRAJECTORY_SCHEMA)
+
+    def snapshot(self, t: float) -> pa.Table:
+        """One sample of the world at ``t``, as a table (the samples kept are untouched)."""
+        kept, self._chunks = self._chunks, []
+        try:
+            self.sample(t)
+            return self.take()
+        finally:
+            self._chunks = kept
 
     def take(self) -> pa.Table:
         """The samples so far as one table; then forget them."""
