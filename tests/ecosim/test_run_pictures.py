@@ -77,3 +77,45 @@ def test_replay_of_a_real_run(run_dir: Path, tmp_path: Path) -> None:
     rec = load(run_dir)
     assert rec.has_events and not rec.notes and rec.end == pytest.approx(39.0)
     assert pq.read_table(run_dir / "events.parquet").num_rows == len(rec.ev_t)
+
+
+def test_page_of_a_real_run_in_chromium(run_dir: Path, tmp_path: Path) -> None:
+    """The page of a real storm run loads in headless Chromium with no script error, and its
+    readout of a bot agrees with the trajectory."""
+    from tests.ecosim.test_replay_browser import _chromium
+
+    exe = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    from ecosim.replay import Viewport, write_html
+
+    rec = load(run_dir)
+    page = tmp_path / "p.html"
+    write_html(rec, page)
+    t = 20.0
+    r = rec.rows_at(t)
+    bots = [i for i in range(r.start, r.stop) if rec.kind[i] == 0 and rec.swarm[i] >= 0]
+    v = Viewport(rec.world.width, rec.world.height)
+    cs, rs = v.px(rec.x[r], rec.y[r])
+    # a swarm member with no other body within 12 px (the readout picks the nearest)
+    pick = next(i for i in bots if sorted(((cs - cs[i - r.start]) ** 2 + (rs - rs[i - r.start])
+                                           ** 2).tolist())[1] > 144)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--disable-gpu"])
+        pg = browser.new_page(viewport={"width": 1100, "height": 900})
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(page.as_uri())
+        pg.wait_for_function("window.replayReady === true", timeout=15000)
+        pg.locator("#time").evaluate(
+            "(el, t) => { el.value = String(t); el.dispatchEvent(new Event('input')); }", t)
+        box = pg.locator("#view").bounding_box()
+        pg.mouse.move(box["x"] + float(cs[pick - r.start]), box["y"] + float(rs[pick - r.start]))
+        pg.wait_for_function(f"document.getElementById('readout').dataset.bot === "
+                             f"'{int(rec.ids[pick])}'", timeout=5000)
+        data = pg.locator("#readout").evaluate("(el) => ({...el.dataset})")
+        browser.close()
+    assert errors == []
+    assert int(data["swarm"]) == rec.swarm[pick] and int(data["state"]) == rec.state[pick]
+    assert int(data["action"]) == rec.action[pick]
+    assert float(data["charge"]) == pytest.approx(float(rec.charge[pick]), abs=0.005)
