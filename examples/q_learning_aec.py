@@ -11,12 +11,8 @@ Prints the learning curve beside the uniform random masked policy::
 
 from __future__ import annotations
 
-import argparse
-import time
-
-import numpy as np
 from pettingzoo.utils.conversions import parallel_to_aec
-from q_learning_parallel import QLearner, RandomMasked, blocks
+from q_learning_parallel import compare
 
 from ecosim.env import parallel_env
 
@@ -48,24 +44,5 @@ def run(policy, scenario: str, budget: float, seed: int) -> list[float]:
     return curve
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="storm", help="scenario file or shipped name")
-    ap.add_argument("--budget", type=float, default=600.0, help="simulated seconds per run")
-    ap.add_argument("--seed", type=int, default=7)
-    ap.add_argument("--blocks", type=int, default=10)
-    args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    q = run(QLearner(seed=args.seed), args.scenario, args.budget, args.seed)
-    rnd = run(RandomMasked(seed=args.seed), args.scenario, args.budget, args.seed)
-    print(f"{args.scenario} (AEC), seed {args.seed}, {args.budget:g} s simulated:"
-          f" {len(q)} episodes (Q-learning), {len(rnd)} (random)")
-    print("block  Q-learning  random   (mean Table 6 reward per decision)")
-    for i, (a, b) in enumerate(zip(blocks(q, args.blocks), blocks(rnd, args.blocks))):
-        print(f"{i:5d}  {a:10.4f}  {b:6.4f}")
-    print(f"overall {np.mean(q) if q else float('nan'):.4f} vs"
-          f" {np.mean(rnd) if rnd else float('nan'):.4f}  ({time.perf_counter() - t0:.1f} s wall)")
-
-
 if __name__ == "__main__":
-    main()
+    compare(run, label=" (AEC)")

@@ -85,7 +85,9 @@ def blocks(curve: list[float], n: int) -> list[float]:
     return [float(p.mean()) for p in parts]
 
 
-def main(argv: list[str] | None = None) -> None:
+def compare(run_fn, argv: list[str] | None = None, *, label: str = "") -> None:
+    """Parse the command line, run Q-learning and the random baseline with ``run_fn``,
+    print both curves."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="storm", help="scenario file or shipped name")
     ap.add_argument("--budget", type=float, default=600.0, help="simulated seconds per run")
@@ -93,9 +95,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--blocks", type=int, default=10)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    q = run(QLearner(seed=args.seed), args.scenario, args.budget, args.seed)
-    rnd = run(RandomMasked(seed=args.seed), args.scenario, args.budget, args.seed)
-    print(f"{args.scenario}, seed {args.seed}, {args.budget:g} s simulated:"
+    q = run_fn(QLearner(seed=args.seed), args.scenario, args.budget, args.seed)
+    rnd = run_fn(RandomMasked(seed=args.seed), args.scenario, args.budget, args.seed)
+    print(f"{args.scenario}{label}, seed {args.seed}, {args.budget:g} s simulated:"
           f" {len(q)} episodes (Q-learning), {len(rnd)} (random)")
     print("block  Q-learning  random   (mean Table 6 reward per decision)")
     for i, (a, b) in enumerate(zip(blocks(q, args.blocks), blocks(rnd, args.blocks))):
@@ -105,4 +107,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    compare(run)
