@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import replay_fixtures as fx
 
 from ecosim.replay import Viewport, load, write_html
 from ecosim.replay.style import swarm_colour
-from tests.ecosim import replay_fixtures as fx
 
 pytestmark = pytest.mark.slow
 
@@ -88,16 +88,22 @@ def test_play_advances_time_and_pause_stops_it(page) -> None:
     assert pg.text_content("#clock") == f"t = {t1:.1f} s"
 
 
+def _wire_bot(pg, t: float) -> tuple[dict, float, float]:
+    """Seek to ``t``; the wire bot's record and its page coordinates."""
+    rec = load(_tmp_run())
+    _seek(pg, t)
+    bot = rec.bot_at(fx.WIRE_BOT, t)
+    c, r = Viewport(rec.world.width, rec.world.height).px(bot["x"], bot["y"])
+    box = pg.locator("#view").bounding_box()
+    return bot, box["x"] + int(c), box["y"] + int(r)
+
+
 def test_readout_of_a_bot_matches_the_records(page) -> None:
     """After moving the slider to t, hovering the wire bot reads out what the records say."""
     pg, _ = page
-    rec = load(_tmp_run())
     t = 12.0
-    _seek(pg, t)
-    bot = rec.bot_at(fx.WIRE_BOT, t)
-    c, r = (float(q) for q in Viewport(rec.world.width, rec.world.height).px(bot["x"], bot["y"]))
-    box = pg.locator("#view").bounding_box()
-    pg.mouse.move(box["x"] + c, box["y"] + r)
+    bot, x, y = _wire_bot(pg, t)
+    pg.mouse.move(x, y)
     pg.wait_for_function("document.getElementById('readout').dataset.bot === '1'", timeout=5000)
     data = pg.locator("#readout").evaluate("(el) => ({...el.dataset})")
     assert int(data["swarm"]) == bot["swarm"] == 3
@@ -108,9 +114,8 @@ def test_readout_of_a_bot_matches_the_records(page) -> None:
     assert "bot 1 · swarm 3 (leader)" in text and "action 3 search" in text and "wire" in text
     # moving the slider keeps the readout on the same bot, at the new time
     _seek(pg, 40.0)
-    later = rec.bot_at(fx.WIRE_BOT, 40.0)
-    assert pg.locator("#readout").evaluate("(el) => el.dataset.t") == "40"
-    assert later["x"] == pytest.approx(400.0)
+    data = pg.locator("#readout").evaluate("(el) => ({...el.dataset})")
+    assert data["t"] == "40" and data["bot"] == "1" and int(data["swarm"]) == 3
 
 
 def test_click_tracks_the_swarm_and_screenshot_is_not_blank(page) -> None:
@@ -118,14 +123,11 @@ def test_click_tracks_the_swarm_and_screenshot_is_not_blank(page) -> None:
     pg, _ = page
     from PIL import Image
 
-    rec = load(_tmp_run())
-    t = 12.0
-    _seek(pg, t)
-    bot = rec.bot_at(fx.WIRE_BOT, t)
-    c, r = (int(q) for q in Viewport(rec.world.width, rec.world.height).px(bot["x"], bot["y"]))
-    box = pg.locator("#view").bounding_box()
-    pg.mouse.click(box["x"] + c, box["y"] + r)
+    _, x, y = _wire_bot(pg, 12.0)
+    pg.mouse.click(x, y)
     assert pg.input_value("#track") == "3"
+    box = pg.locator("#view").bounding_box()
+    c, r = int(x - box["x"]), int(y - box["y"])
     shot = np.asarray(Image.open(io.BytesIO(pg.locator("#view").screenshot())).convert("RGB"))
     assert shot.shape[:2] == (720, 960)
     assert shot.std() > 10 and len(np.unique(shot.reshape(-1, 3), axis=0)) > 50

@@ -11,12 +11,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import replay_fixtures as fx
 from PIL import Image
 
 from ecosim.cli import main
 from ecosim.replay import load, write_video
 from ecosim.replay.style import FRAME
-from tests.ecosim import replay_fixtures as fx
 
 
 @pytest.fixture

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import replay_fixtures as fx
 
 from ecosim.replay import RunRecords, Viewport, draw_frame
 from ecosim.replay.draw import Drawer, _symbol
 from ecosim.replay.style import FRAME, STYLE, swarm_colour
-from tests.ecosim import replay_fixtures as fx
 
 
 @pytest.fixture(scope="module")

@@ -82,7 +82,7 @@ def test_replay_of_a_real_run(run_dir: Path, tmp_path: Path) -> None:
 def test_page_of_a_real_run_in_chromium(run_dir: Path, tmp_path: Path) -> None:
     """The page of a real storm run loads in headless Chromium with no script error, and its
     readout of a bot agrees with the trajectory."""
-    from tests.ecosim.test_replay_browser import _chromium
+    from test_replay_browser import _chromium
 
     exe = _chromium()
     from playwright.sync_api import sync_playwright

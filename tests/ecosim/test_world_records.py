@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from test_world_simulation import busy, collect, frame
 
 from ecosim.scenario.schema import Scenario
 from ecosim.world import Simulation
 from ecosim.world.records import EVENT_KINDS, EventLog
-from tests.ecosim.test_world_simulation import busy, collect, frame
 
 
 @pytest.fixture(scope="module")
