@@ -262,9 +262,12 @@ def load(run_dir: str | Path) -> RunRecords:
     rec = RunRecords.from_tables(world, traj, events, status=str(manifest.get("status", "?")))
     if not len(rec.times):
         raise ReplayError(f"{traj_path}: no samples; nothing to replay")
-    if rec.status != "complete":
-        rec.notes.append(f"the run is {rec.status} ({manifest.get('reason', 'no reason given')}): "
-                         f"replaying the {rec.end:g} s it recorded")
+    if rec.status == "running":
+        rec.notes.append("the manifest says running: the run is still going or its process was "
+                         f"killed; replaying the {rec.end:g} s it recorded")
+    elif rec.status != "complete":
+        rec.notes.append(f"the run is {rec.status} ({manifest.get('reason') or 'no reason given'}):"
+                         f" replaying the {rec.end:g} s it recorded")
     return rec
 
 

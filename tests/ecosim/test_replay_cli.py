@@ -103,6 +103,13 @@ def test_interrupted_run_replays_what_it_recorded(tmp_path: Path, capsys) -> Non
     assert "note: the run is interrupted" in err and "20 s it recorded" in err
 
 
+def test_killed_run_replays_with_a_note(tmp_path: Path, capsys) -> None:
+    """A run whose manifest still says running (its process was killed): replayed, with a note."""
+    d = fx.write_run(tmp_path / "r", status="running", until=10)
+    assert main(["replay", str(d)]) == 0
+    assert "still going or its process was killed" in capsys.readouterr().err
+
+
 def test_unwritable_output(run_dir: Path, tmp_path: Path, capsys) -> None:
     """An output in a missing or read-only folder, or a bad suffix: one line, nothing left."""
     assert main(["replay", str(run_dir), "--video", str(tmp_path / "no" / "x.mp4")]) == 2
