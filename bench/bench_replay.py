@@ -12,7 +12,8 @@ Figures (issue 10), each against a baseline measured in the same run:
 * what the records (trajectory + events) add to ``ecosim run``: the same run with records
   on and off (``output.trajectory_interval: 0``, ``output.events: false``), interleaved
   ``--repeat`` times; the simulation's wall and CPU time from each run's manifest
-  (``timing.wall_s``, ``cpu_s``), medians, and the ratio on/off (target <= 1.05).
+  (``timing.wall_s``, ``cpu_s``): the ratio on/off of the medians and of the best runs
+  (target <= 1.05; on a shared machine the best-of ratio is the steadier figure).
 
 Usage:  python bench/bench_replay.py [--repeat 5] [--loads 5] [--skip-browser]
 The machine may be shared: the load average is printed first; CPU times are printed
@@ -119,9 +120,50 @@ def bench_records(tmp: Path, repeat: int) -> dict:
             res[name].append((m["timing"]["wall_s"], m["timing"]["cpu_s"]))
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in res.items()}
+    best = {k: (min(w for w, _ in v), min(c for _, c in v)) for k, v in res.items()}
     return {"wall_on": med["on"][0], "wall_off": med["off"][0], "cpu_on": med["on"][1],
             "cpu_off": med["off"][1], "wall_ratio": med["on"][0] / med["off"][0],
-            "cpu_ratio": med["on"][1] / med["off"][1], "runs": res}
+            "cpu_ratio": med["on"][1] / med["off"][1],
+            "best_wall_ratio": best["on"][0] / best["off"][0],
+            "best_cpu_ratio": best["on"][1] / best["off"][1], "runs": res}
+
+
+def bench_records_share() -> dict:
+    """CPU time spent inside the recording code of one in-process storm run, and the run's."""
+    from ecosim.scenario import load as load_scenario
+    from ecosim.world import Simulation
+    from ecosim.world import records as R
+
+    spent = [0.0]
+    originals = []
+
+    def timed(cls, name):
+        fn = getattr(cls, name)
+        originals.append((cls, name, fn))
+
+        def wrapper(*a, **k):
+            c0 = time.thread_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[0] += time.thread_time() - c0
+
+        setattr(cls, name, wrapper)
+
+    for cls, name in ((R.EventLog, "emit"), (R.EventLog, "take"), (R.TrajectorySampler, "sample"),
+                      (R.TrajectorySampler, "decided"), (R.TrajectorySampler, "take")):
+        timed(cls, name)
+    try:
+        sim = Simulation(load_scenario(STORM))
+        c0 = time.thread_time()
+        sim.run(on_episode=lambda rec: None)
+        sim.take_records()
+        sim.take_trajectory()
+        total = time.thread_time() - c0
+    finally:
+        for cls, name, fn in originals:
+            setattr(cls, name, fn)
+    return {"records_cpu": spent[0], "run_cpu": total, "share": spent[0] / total}
 
 
 def main() -> None:
@@ -136,11 +178,16 @@ def main() -> None:
         tmp = Path(t)
         if not args.only_records:
             _figures(tmp, args)
+        sh = bench_records_share()
+        print(f"recording code's own CPU in one storm.yaml run: {sh['records_cpu']:.3f} s of "
+              f"{sh['run_cpu']:.2f} s = {100 * sh['share']:.1f} % (timers around emit, take, "
+              f"sample, decided)")
         r = bench_records(tmp, args.repeat)
         print(f"records on/off, storm.yaml 300 s, {args.repeat} interleaved runs each: "
               f"wall {r['wall_on']:.2f} s vs {r['wall_off']:.2f} s = {r['wall_ratio']:.3f}x, "
               f"CPU {r['cpu_on']:.2f} s vs {r['cpu_off']:.2f} s = {r['cpu_ratio']:.3f}x "
-              f"[<= 1.05]")
+              f"(medians); best of each: wall {r['best_wall_ratio']:.3f}x, CPU "
+              f"{r['best_cpu_ratio']:.3f}x [<= 1.05]")
     print(f"load average {os.getloadavg()}")
 
 

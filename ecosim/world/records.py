@@ -169,11 +169,17 @@ class EventLog:
             cols["t"].extend(_spread(t, n))
             cols["x"].extend(_spread(x, n))
             cols["y"].extend(_spread(y, n))
-            for name in EVENT_COLUMNS:
-                vals = _spread(fields.get(name), n)
+            for name, col in cols.items():
+                if name in _BASE:
+                    continue
+                v = fields.get(name)
+                if v is None:  # most columns of most rows: no work but the padding
+                    col.extend([None] * n)
+                    continue
+                vals = _spread(v, n)
                 if name in _ID_COLUMNS:
-                    vals = [None if v is None or v < 0 else v for v in vals]
-                cols[name].extend(vals)
+                    vals = [None if u is None or u < 0 else u for u in vals]
+                col.extend(vals)
         self.count += len(cols["t"])
         return pa.table({k: pa.array(v, type=EVENT_SCHEMA.field(k).type) for k, v in cols.items()},
                         schema=EVENT_SCHEMA)
@@ -226,21 +232,32 @@ class TrajectorySampler:
         self._state = np.full(64, -1, np.int8)
         self._action = np.full(64, -1, np.int8)
         self._chunks: list = []  # raw samples (tuples of arrays), or one built table
+        self._decided: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         if self.interval > 0:
             env.process(self._run())
 
     def decided(self, swarm_ids: np.ndarray, s: np.ndarray, a: np.ndarray) -> None:
-        """The swarms ``swarm_ids`` are in states ``s`` and chose actions ``a``."""
-        swarm_ids = np.asarray(swarm_ids, np.int64)
-        if not len(swarm_ids):
+        """The swarms ``swarm_ids`` are in states ``s`` and chose actions ``a`` (kept as
+        given and folded in at the next sample: a tick pays only for an append)."""
+        self._decided.append((swarm_ids, s, a))
+        if len(self._decided) > 64:  # no sample for a while (sampling off): stay bounded
+            self._fold()
+
+    def _fold(self) -> None:
+        """Apply the decisions since the last sample, the latest per swarm winning."""
+        if not self._decided:
             return
-        top = int(swarm_ids.max())
-        if top >= len(self._state) - 1:
-            grow = max(top + 2, 2 * len(self._state)) - len(self._state)
+        ids, s, a = (np.concatenate(parts)[::-1] for parts in zip(*self._decided))
+        self._decided.clear()
+        if not len(ids):
+            return
+        ids, last = np.unique(ids, return_index=True)
+        if ids[-1] >= len(self._state) - 1:
+            grow = max(int(ids[-1]) + 2, 2 * len(self._state)) - len(self._state)
             self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])
             self._action = np.concatenate([self._action, np.full(grow, -1, np.int8)])
-        self._state[swarm_ids] = s
-        self._action[swarm_ids] = a
+        self._state[ids] = s[last]
+        self._action[ids] = a[last]
 
     def _run(self):
         k = 0
@@ -257,6 +274,7 @@ class TrajectorySampler:
         """
         from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
 
+        self._fold()
         b, a = self.bots, self.adversaries
         i = np.flatnonzero(b.alive)
         sw = b.swarm[i]
