@@ -12,7 +12,8 @@ Figures (issue 9):
        speeds (goal: within 5%).
 
 ``ecosim run`` speeds are the manifest's ``timing.sim_s_per_wall_s`` (the simulation
-loop with its writer, no start-up).  Runs are interleaved (env, run, base, env, ...) so a
+loop with its writer, no start-up) and simulated seconds per CPU second of the runner's
+process (``timing.cpu_s``, less sensitive to a loaded machine).  Runs are interleaved (env, run, base, env, ...) so a
 burst of load elsewhere falls on all of them; each figure is the median over
 ``--repeat`` runs and the median of the per-round ratios is reported beside it.
 
@@ -41,21 +42,22 @@ from ecosim.env import parallel_env  # noqa: E402
 SCENARIO = ROOT / "scenarios" / "storm.yaml"
 
 
-def env_speed(duration: float, seed: int) -> float:
-    """Simulated s per wall s of parallel_env with uniform random masked actions."""
+def env_speed(duration: float, seed: int) -> tuple[float, float]:
+    """Simulated s per wall s (and per CPU s) of parallel_env with random masked actions."""
     rng = np.random.default_rng(seed)
     env = parallel_env(SCENARIO, seed=seed, max_time=duration)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     obs, _ = env.reset()
     while env.agents:
         actions = {a: int(rng.choice(np.flatnonzero(obs[a]["action_mask"]))) for a in env.agents}
         obs, *_ = env.step(actions)
-    wall = time.perf_counter() - t0
-    return env.world.now / wall
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return env.world.now / wall, env.world.now / cpu
 
 
-def run_speed(tree: Path, duration: float, seed: int, method: str | None) -> float:
-    """``ecosim run`` from source tree ``tree`` (its own packages first on the path)."""
+def run_speed(tree: Path, duration: float, seed: int, method: str | None) -> tuple[float, float]:
+    """``ecosim run`` from source tree ``tree`` (its own packages first on the path):
+    simulated s per wall s and per CPU s of the runner's process (its manifest)."""
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "ecosim", "run", str(tree / "scenarios" / "storm.yaml"),
                "--seed", str(seed), "--duration", str(duration), "--out", out, "-q"]
@@ -65,7 +67,8 @@ def run_speed(tree: Path, duration: float, seed: int, method: str | None) -> flo
         if done.returncode:
             raise SystemExit(f"{' '.join(cmd)} failed in {tree}:\n{done.stderr}")
         (manifest,) = Path(out).glob("*/manifest.json")
-        return float(json.loads(manifest.read_text())["timing"]["sim_s_per_wall_s"])
+        m = json.loads(manifest.read_text())
+        return float(m["timing"]["sim_s_per_wall_s"]), m["counts"]["sim_time"] / m["timing"]["cpu_s"]
 
 
 def main() -> None:
@@ -88,24 +91,35 @@ def main() -> None:
           f" on {os.cpu_count()} cores; this tree {head}, base {args.base} ({rev})")
     env_s, rnd_s, new_s, old_s = [], [], [], []
     try:
-        for _ in range(args.repeat):
+        for k in range(args.repeat):
             env_s.append(env_speed(args.duration, args.seed))
             rnd_s.append(run_speed(ROOT, args.duration, args.seed, "random"))
             new_s.append(run_speed(ROOT, args.duration, args.seed, None))
             old_s.append(run_speed(base_dir, args.duration, args.seed, None))
+            print(f"  round {k}: env {env_s[-1][0]:6.1f}  run random {rnd_s[-1][0]:6.1f}  "
+                  f"run {new_s[-1][0]:6.1f}  base {old_s[-1][0]:6.1f} sim s / wall s"
+                  f"   (load {os.getloadavg()[0]:.1f})", flush=True)
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(base_dir)], cwd=ROOT,
                        check=False)
     med = statistics.median
-    r1 = med(e / r for e, r in zip(env_s, rnd_s))
-    r2 = med(n / o for n, o in zip(new_s, old_s))
-    print(f"(i)  parallel_env, random masked actions  {med(env_s):8.1f} sim s / wall s")
-    print(f"     ecosim run --method random           {med(rnd_s):8.1f} sim s / wall s")
-    print(f"     ratio env / run                      {r1:8.3f}   (goal >= 0.7:"
+
+    def ratio(xs, ys, i):
+        return med(x[i] / y[i] for x, y in zip(xs, ys))
+
+    def col(xs, i):
+        return med(x[i] for x in xs)
+
+    r1, r1c = ratio(env_s, rnd_s, 0), ratio(env_s, rnd_s, 1)
+    r2, r2c = ratio(new_s, old_s, 0), ratio(new_s, old_s, 1)
+    print("medians                                  wall            CPU   (sim s per s)")
+    print(f"(i)  parallel_env, random masked actions  {col(env_s, 0):8.1f}  {col(env_s, 1):8.1f}")
+    print(f"     ecosim run --method random           {col(rnd_s, 0):8.1f}  {col(rnd_s, 1):8.1f}")
+    print(f"     ratio env / run                      {r1:8.3f}  {r1c:8.3f}   (goal >= 0.7:"
           f" {'PASS' if r1 >= 0.7 else 'MISS'})")
-    print(f"(ii) ecosim run, this tree ({head})        {med(new_s):8.1f} sim s / wall s")
-    print(f"     ecosim run, base {args.base} ({rev})   {med(old_s):8.1f} sim s / wall s")
-    print(f"     ratio this / base                    {r2:8.3f}   (goal >= 0.95:"
+    print(f"(ii) ecosim run, this tree ({head})        {col(new_s, 0):8.1f}  {col(new_s, 1):8.1f}")
+    print(f"     ecosim run, base {args.base} ({rev})   {col(old_s, 0):8.1f}  {col(old_s, 1):8.1f}")
+    print(f"     ratio this / base                    {r2:8.3f}  {r2c:8.3f}   (goal >= 0.95:"
           f" {'PASS' if r2 >= 0.95 else 'MISS'})")
     print(f"# load average at the end {os.getloadavg()[0]:.2f}")
 

@@ -43,6 +43,9 @@ for _s, _acts in T.ACTION_SETS.items():
     ACTION_MASKS[_s, [a - 1 for a in _acts]] = 1
 
 
+_ROWS = np.arange(1 << 16)
+
+
 class IllegalActionError(ValueError):
     """An action outside A(s) (Table 7) was given to a deciding swarm."""
 
@@ -169,8 +172,12 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
         raise IllegalActionError(
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
-    ok = (actions >= 1) & (actions <= 12)
-    ok[ok] = batch.mask[np.flatnonzero(ok), actions[ok] - 1] == 1
+    idx = actions - 1
+    rows = _ROWS[: len(idx)] if len(idx) <= len(_ROWS) else np.arange(len(idx))
+    if ((idx >= 0) & (idx < 12)).all() and batch.mask[rows, idx].all():
+        return
+    ok = (idx >= 0) & (idx < 12)
+    ok[ok] = batch.mask[np.flatnonzero(ok), idx[ok]] == 1
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         s = int(batch.s[i])
