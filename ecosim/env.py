@@ -332,7 +332,12 @@ class EcosimParallelEnv(ParallelEnv):
             if name not in actions:
                 raise IllegalActionError(f"{name}: no action given (it decides in state {s})")
             out[i] = self._legal(name, s, actions[name], batch.mask[i])
+        live = set(self.agents)
         for a, value in actions.items():
+            if a not in live:
+                raise IllegalActionError(
+                    f"action for {a!r}, which is not a live agent (live: {', '.join(self.agents)})"
+                )
             sid = _swarm_id(a)
             sw = reg.swarms.get(sid)
             if sw is not None and sw.busy and sid in self._last:
@@ -344,12 +349,13 @@ class EcosimParallelEnv(ParallelEnv):
         return out
 
     def _legal(self, agent: str, s: int, value: Any, mask: np.ndarray) -> int:
-        try:
-            k = int(value)
-        except (TypeError, ValueError):
+        if isinstance(value, np.ndarray) and value.shape == ():
+            value = value[()]
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
             raise IllegalActionError(
                 f"{agent}: action must be an integer index 0-11 (got {value!r})"
-            ) from None
+            )
+        k = int(value)
         if 0 <= k < 12 and mask[k]:
             return k + 1
         if self.illegal_actions == "first":

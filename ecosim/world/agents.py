@@ -83,11 +83,11 @@ class Controllers:
 
     def act(self, batch: Batch) -> np.ndarray:
         """One action from A(s) per deciding swarm of ``batch`` (in its order)."""
-        ctl = self.controllers
-        acts = np.empty(len(batch), np.int64)
-        for i, (sid, s) in enumerate(zip(batch.swarms.tolist(), batch.s.tolist())):
-            acts[i] = ctl[sid].act(s, _ACTION_SETS[s])
-        return acts
+        ctl, sets = self.controllers, _ACTION_SETS
+        return np.array(
+            [ctl[sid].act(s, sets[s]) for sid, s in zip(batch.swarms.tolist(), batch.s.tolist())],
+            np.int64,
+        )
 
     def deliver(
         self, events: Iterable[Event], on_episode: Callable[[EpisodeRecord], Any] | None = None

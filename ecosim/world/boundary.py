@@ -43,7 +43,7 @@ for _s, _acts in T.ACTION_SETS.items():
     ACTION_MASKS[_s, [a - 1 for a in _acts]] = 1
 
 
-_ROWS = np.arange(1 << 16)
+_LEGAL = {s: frozenset(a) for s, a in T.ACTION_SETS.items()}
 
 
 class IllegalActionError(ValueError):
@@ -149,7 +149,9 @@ class Batch:
         mask: Table 7 masks, ``mask[i, k - 1] == 1`` when action ``k`` is in A(s[i]).
         size: members per swarm.
         charge: mean member charge per swarm.
-        busy: ids of the swarms that exist but are climbing (no decision).
+
+    The swarms that exist but are climbing (busy, no decision) are those of
+    ``world.registry.swarms`` with ``busy`` set.
     """
 
     t: float
@@ -160,7 +162,6 @@ class Batch:
     mask: np.ndarray
     size: np.ndarray
     charge: np.ndarray
-    busy: tuple[int, ...] = ()
 
     def __len__(self) -> int:
         return len(self.swarms)
@@ -172,16 +173,9 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
         raise IllegalActionError(
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
-    idx = actions - 1
-    rows = _ROWS[: len(idx)] if len(idx) <= len(_ROWS) else np.arange(len(idx))
-    if ((idx >= 0) & (idx < 12)).all() and batch.mask[rows, idx].all():
-        return
-    ok = (idx >= 0) & (idx < 12)
-    ok[ok] = batch.mask[np.flatnonzero(ok), idx[ok]] == 1
-    if not ok.all():
-        i = int(np.flatnonzero(~ok)[0])
-        s = int(batch.s[i])
-        raise IllegalActionError(
-            f"swarm_{int(batch.swarms[i])}: action {int(actions[i])} is not available in state"
-            f" {s}; A({s}) = {list(T.ACTION_SETS[s])} (Table 7)"
-        )
+    for i, (s, a) in enumerate(zip(batch.s.tolist(), actions.tolist())):
+        if a not in _LEGAL[s]:
+            raise IllegalActionError(
+                f"swarm_{int(batch.swarms[i])}: action {a} is not available in state {s};"
+                f" A({s}) = {list(T.ACTION_SETS[s])} (Table 7)"
+            )

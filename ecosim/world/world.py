@@ -289,7 +289,6 @@ class World:
             ACTION_MASKS[p.s],
             p.size,
             p.charge,
-            tuple(sw.id for sw in self.registry.swarms.values() if sw.busy),
         )
 
     def _finish(self, t: float) -> None:

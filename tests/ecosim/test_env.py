@@ -102,6 +102,17 @@ def test_illegal_action_names_agent_state_and_action_set() -> None:
         env.step(acts)
 
 
+def test_actions_must_be_integer_indices_for_live_agents() -> None:
+    """A float action or an action for an agent that does not exist is refused."""
+    env = parallel_env("storm")
+    obs, _ = env.reset()
+    legal = {x: int(np.flatnonzero(obs[x]["action_mask"])[0]) for x in env.agents}
+    with pytest.raises(IllegalActionError, match=r"integer index 0-11 \(got 1.5\)"):
+        env.step({**legal, env.agents[0]: 1.5})
+    with pytest.raises(IllegalActionError, match="'swarm_999', which is not a live agent"):
+        env.step({**legal, "swarm_999": 0})
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
