@@ -178,4 +178,7 @@ def test_env_with_our_controllers_equals_ecosim_run(tmp_path: Path) -> None:
     env_tables = _drive(parallel_env(sc), sc)
     assert len(run_tables) == len(env_tables) > 30
     for i, (want, got) in enumerate(zip(run_tables, env_tables)):
-        pd.testing.assert_frame_equal(got, want, check_exact=True, obj=f"episode {i}")
+        # columns a run adds to name itself (run, scenario, method, seed) are not behaviour
+        assert set(want.columns) - set(got.columns) <= {"run", "scenario", "method", "seed"}
+        pd.testing.assert_frame_equal(got, want[list(got.columns)], check_exact=True,
+                                      obj=f"episode {i}")

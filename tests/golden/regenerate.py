@@ -26,8 +26,9 @@ HERE = Path(__file__).resolve().parent
 SCENARIOS = ("storm", "calm", "predators", "thesis")
 SEED = 1
 DURATION = 120.0
-#: Columns that identify a run rather than describe its behaviour (never compared).
-RUN_IDENTITY = ("run",)
+#: Columns that identify a run rather than describe its behaviour (never compared; the
+#: scenario, method and seed are fixed above).
+RUN_IDENTITY = ("run", "scenario", "method", "seed")
 
 
 def golden_path(name: str) -> Path:
