@@ -7,21 +7,27 @@ the ethogram bookkeeping, and a subclass writes only :meth:`PreferenceController
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller, check_range
+from learning.controller import Controller, Params, check_range
 from learning.errors import EcosimError, ParameterError
 from learning.ethogram import Ethogram
 from learning.policies import UniformStream, argmax, sample_softmax
 from learning.roughsets import CoverageResult, ethogram_coverage
 
 __all__ = [
+    "ABSENT",
     "DEFAULT_ATTRIBUTES",
+    "RECORD_P",
     "NoActionError",
     "PreferenceController",
+    "PreferenceParams",
     "RoughReference",
+    "check_absent",
     "check_attributes",
+    "check_choice",
     "check_reference",
     "episode_coverage",
     "unit_interval",
@@ -31,6 +37,11 @@ DEFAULT_ATTRIBUTES: tuple[str, ...] = ("s", "pc", "a", "p", "r")
 """The condition attributes B of §3.2 (Table 1: B = {s, PC, a, p(s, a), r})."""
 
 REFERENCES = ("action", "overall")
+ABSENT = ("keep", "overall")
+"""What an action absent from an episode's ethogram gets (the thesis is silent): its
+previous value (``"keep"``), or the episode's overall Eq. 26 value (``"overall"``)."""
+RECORD_P = ("decision", "updated")
+"""When the ethogram's ``p`` is read: at decision time (Table 1) or after the step's update."""
 
 
 class NoActionError(EcosimError, ValueError):
@@ -53,10 +64,35 @@ def check_attributes(value: Any) -> None:
 
 def check_reference(value: Any) -> None:
     """Check the reference-reward mode of RCRC/ACRC."""
-    if value not in REFERENCES:
+    check_choice("reference", value, REFERENCES)
+
+
+def check_absent(value: Any) -> None:
+    """Check the absent-action rule of RCRC/ACRC/EOE."""
+    check_choice("absent", value, ABSENT)
+
+
+def check_choice(name: str, value: Any, choices: Sequence[str]) -> None:
+    """Check ``value`` is one of ``choices`` (a string option of a method)."""
+    if value not in choices:
         raise ParameterError(
-            f"'reference' must be one of {', '.join(map(repr, REFERENCES))} (got {value!r})"
+            f"{name!r} must be one of {', '.join(map(repr, choices))} (got {value!r})"
         )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PreferenceParams(Params):
+    """Options shared by the preference methods (Alg. 2-5)."""
+
+    record_p: str = "decision"
+    """The ethogram's ``p``: ``"decision"`` the p(s, a) the choice was drawn from (Table 1:
+    x3's p is x1's p plus x1's reward, the chosen x8 still shows its old p); ``"updated"``
+    p(s, a) after the step's update (the chosen row only; rejected rows are unchanged).
+    RCRC and ACRC discretise ``p`` into their reference reward, so this changes what they
+    learn."""
+
+    def validate(self) -> None:
+        check_choice("record_p", self.record_p, RECORD_P)
 
 
 def episode_coverage(
@@ -81,7 +117,8 @@ class PreferenceController(Controller):
     """A Gibbs-softmax actor over preferences p(s, a), all starting at 0 (Alg. 2-5).
 
     Subclasses implement :meth:`_update`, returning the new p(s, a) and the reference
-    reward in force (written to the ethogram's ``r_ref``).
+    reward in force (written to the ethogram's ``r_ref``).  The ethogram's ``p`` is the
+    preference at decision time (Table 1) unless ``params.record_p == "updated"``.
     """
 
     knowledge_fields: tuple[str, ...] = ("p",)
@@ -91,6 +128,7 @@ class PreferenceController(Controller):
         self.p: dict[tuple[Hashable, Hashable], float] = {}
         self._u = UniformStream(self.rng)
         self._last: tuple | None = None
+        self._record_updated = getattr(self.params, "record_p", "decision") == "updated"
 
     def act(
         self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
@@ -131,7 +169,8 @@ class PreferenceController(Controller):
         else:  # no matching act(): the environment chose; record A(s) = {a}
             actions, prefs, i = (action,), [self.p.get((state, action), 0.0)], 0
         new_p, r_ref = self._update(state, action, reward, next_state, prefs[i])
-        prefs[i] = new_p
+        if self._record_updated:
+            prefs[i] = new_p  # record_p="updated": the chosen row shows p after the update
         self.ethogram.record(t, state, pc, actions, i, prefs, None, reward, r_ref, extra)
 
     def _update(
@@ -149,8 +188,10 @@ class RoughReference:
     """Mixin: the reference reward r̄ from rough coverage (Eq. 26), recomputed per episode.
 
     ``r_bar`` is the overall Eq. 26 value and ``r_bar_a`` the action-specific one (Eq. 26
-    over the blocks of each action, §12.1); both start at 0 (Alg. 3).  Actions absent
-    from an episode's ethogram keep their previous value.
+    over the blocks of each action, §12.1); both start at 0 (Alg. 3).  An action absent
+    from an episode's ethogram has no blocks there, and the thesis does not say what its
+    r̄ becomes: with ``params.absent == "keep"`` (the default) it keeps its previous value
+    (0 if never seen); with ``"overall"`` it takes the episode's overall Eq. 26 value.
     """
 
     params: Any
@@ -162,10 +203,14 @@ class RoughReference:
         self.r_bar = 0.0  # Alg. 3: r_bar <- 0
         self.r_bar_a = {}
         self._by_action = self.params.reference == "action"
+        self._absent_overall = self.params.absent == "overall"
 
     def reference(self, a: Hashable) -> float:
         """The reference reward r̄ in force for action ``a``."""
-        return self.r_bar_a.get(a, 0.0) if self._by_action else self.r_bar
+        if not self._by_action:
+            return self.r_bar
+        # an action without blocks in the last episode: its old value, or the overall one
+        return self.r_bar_a.get(a, self.r_bar if self._absent_overall else 0.0)
 
     def _end_with_coverage(self) -> Ethogram:
         steps = list(self.ethogram.steps())
@@ -174,5 +219,8 @@ class RoughReference:
             # Alg. 3/5: extract the ethogram, discretise it, compute r_bar as in Eq. 26
             res, nu_bar, _ = episode_coverage(eth, steps, self.params.attributes)
             self.r_bar = res.overall  # Eq. 26 over all blocks
-            self.r_bar_a.update(nu_bar)  # Eq. 26 over the blocks of each action
+            if self._absent_overall:  # absent actions fall back to r_bar (see reference)
+                self.r_bar_a = dict(nu_bar)  # Eq. 26 over the blocks of each action
+            else:  # absent actions keep their previous value
+                self.r_bar_a.update(nu_bar)  # Eq. 26 over the blocks of each action
         return eth

@@ -19,12 +19,14 @@ import dataclasses
 from collections.abc import Hashable
 from typing import Any
 
-from learning.controller import Params, register
+from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
     PreferenceController,
+    PreferenceParams,
     RoughReference,
+    check_absent,
     check_attributes,
     check_reference,
     unit_interval,
@@ -34,7 +36,7 @@ __all__ = ["IRC", "RCRC", "IRCParams", "RCRCParams"]
 
 
 @dataclasses.dataclass(frozen=True)
-class IRCParams(Params):
+class IRCParams(PreferenceParams):
     """Hyperparameters of incremental reinforcement comparison (Alg. 2)."""
 
     beta: float = 0.1
@@ -43,6 +45,7 @@ class IRCParams(Params):
     """Reference-reward step size α in (0, 1] (Eq. 23)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("alpha", self.alpha, open_low=True)
 
@@ -52,7 +55,7 @@ class IRC(PreferenceController):
     """Incremental reinforcement comparison (Alg. 2).
 
     Knowledge: ``p`` (preferences keyed by (s, a)) and ``r_bar`` (the reference reward).
-    Ethogram: ``p`` the preferences of A(s) after the step, ``q`` NaN, ``r_ref`` the r̄ the
+    Ethogram: ``p`` the preferences of A(s) at decision time (``record_p``), ``q`` NaN, ``r_ref`` the r̄ the
     step's update compared with (before Eq. 23 moves it).
     """
 
@@ -75,7 +78,7 @@ class IRC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class RCRCParams(Params):
+class RCRCParams(PreferenceParams):
     """Hyperparameters of rough coverage reinforcement comparison (Alg. 3)."""
 
     beta: float = 0.1
@@ -84,10 +87,16 @@ class RCRCParams(Params):
     """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
     attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
     """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
+    absent: str = "keep"
+    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
+    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
+    Eq. 26 value (docs/learning.md)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         check_reference(self.reference)
+        check_absent(self.absent)
         check_attributes(self.attributes)
         object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
 
@@ -110,7 +119,7 @@ class RCRC(RoughReference, PreferenceController):
         self._beta = float(self.params.beta)
 
     def _update(self, s: Hashable, a: Hashable, r: float, s_next: Hashable, p_sa: float):
-        r_bar = self.r_bar_a.get(a, 0.0) if self._by_action else self.r_bar
+        r_bar = self.reference(a)
         p_sa = p_sa + self._beta * (r - r_bar)  # Alg. 3: p(s,a) <- p(s,a) + beta [r - r_bar]
         self.p[(s, a)] = p_sa
         return p_sa, r_bar
