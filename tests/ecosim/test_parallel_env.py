@@ -102,6 +102,17 @@ def test_illegal_action_names_agent_state_and_action_set() -> None:
         env.step(acts)
 
 
+def test_actions_must_be_integer_indices_for_live_agents() -> None:
+    """A float action or an action for an agent that does not exist is refused."""
+    env = parallel_env("storm")
+    obs, _ = env.reset()
+    legal = {x: int(np.flatnonzero(obs[x]["action_mask"])[0]) for x in env.agents}
+    with pytest.raises(IllegalActionError, match=r"integer index 0-11 \(got 1.5\)"):
+        env.step({**legal, env.agents[0]: 1.5})
+    with pytest.raises(IllegalActionError, match="'swarm_999', which is not a live agent"):
+        env.step({**legal, "swarm_999": 0})
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
@@ -167,4 +178,7 @@ def test_env_with_our_controllers_equals_ecosim_run(tmp_path: Path) -> None:
     env_tables = _drive(parallel_env(sc), sc)
     assert len(run_tables) == len(env_tables) > 30
     for i, (want, got) in enumerate(zip(run_tables, env_tables)):
-        pd.testing.assert_frame_equal(got, want, check_exact=True, obj=f"episode {i}")
+        # columns a run adds to name itself (run, scenario, method, seed) are not behaviour
+        assert set(want.columns) - set(got.columns) <= {"run", "scenario", "method", "seed"}
+        pd.testing.assert_frame_equal(got, want[list(got.columns)], check_exact=True,
+                                      obj=f"episode {i}")
