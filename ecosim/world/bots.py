@@ -29,12 +29,12 @@ bot still dormant ``dormant_removal`` seconds after shutting down is removed.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any
 
 import numpy as np
 
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.geometry import Geometry
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["GROUND", "IDLE", "MOVE", "RAPID", "RECHARGE", "SHUTDOWN", "TOWER", "WIRE", "Bots"]
 
@@ -55,6 +55,7 @@ class Bots:
 
     def __init__(self, cfg: BotsConfig, geometry: Geometry, rng: np.random.Generator) -> None:
         n = cfg.count
+        self.event_log = NULL_LOG
         self.cfg = cfg
         self.geometry = geometry
         self.rng = rng
@@ -86,8 +87,6 @@ class Bots:
         self.z1 = np.zeros(n)
         self.t0 = np.zeros(n)
         self.t1 = np.ones(n)
-        #: knowledge a bot carries when it is not in a swarm (from its last swarm), or None
-        self.knowledge: list[Any] = [None] * n
         #: identity of the bot in a slot (slots of removed bots are reused by arrivals)
         self.uid = np.arange(n, dtype=np.int64)
         self.next_uid = n
@@ -115,6 +114,8 @@ class Bots:
             return
         self.alive[idx] = False
         self.lost[cause] += len(idx)
+        self.event_log.emit("death", self.event_log.now(), self.x[idx], self.y[idx],
+                            bot=self.uid[idx], cause=cause, swarm=self.swarm[idx])
 
     def add(self, k: int, t: float) -> np.ndarray:
         """``k`` new bots born at ``t`` (placed as at the start); returns their slots.
@@ -141,11 +142,10 @@ class Bots:
         self.shelter_until[free] = -np.inf
         self.heading[free] = self.rng.uniform(0, 2 * np.pi, k)
         self.activity[free] = IDLE
-        for i in free.tolist():
-            self.knowledge[i] = None
         self.uid[free] = np.arange(self.next_uid, self.next_uid + k)
         self.next_uid += k
         self.arrived += k
+        self.event_log.emit("arrival", t, self.x[free], self.y[free], bot=self.uid[free])
         return free
 
     def _grow(self, extra: int) -> None:
@@ -162,7 +162,6 @@ class Bots:
             if isinstance(arr, np.ndarray) and arr.shape == (self.n,):
                 pad = np.full(extra, fills.get(name, 0), dtype=arr.dtype)
                 setattr(self, name, np.concatenate([arr, pad]))
-        self.knowledge.extend([None] * extra)
         self.n += extra
 
     def _place(self, n: int) -> tuple[np.ndarray, np.ndarray]:
