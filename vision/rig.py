@@ -161,7 +161,3 @@ class Rig:
             cv2.add(frame, pos, frame)
             cv2.subtract(frame, neg, frame)
         return frame
-
-    def in_view(self, x: float) -> bool:
-        """Whether column ``x`` lies inside the image."""
-        return 0 <= x < self.spec.width

@@ -216,10 +216,6 @@ class Servo:
         return data
 
     # -- commands ------------------------------------------------------------------------
-    def encode_us(self, us: float) -> bytes:
-        """The bytes that ask for pulse ``us`` (already clamped)."""
-        raise NotImplementedError
-
     def set_us(self, us: float) -> float:
         """Ask for pulse ``us`` (clamped first); return the pulse actually sent."""
         data, sent = self._encode_clamped(us)

@@ -77,10 +77,6 @@ class Plan:
     text: str
     runs: list[RunSpec] = field(default_factory=list)
 
-    def panel_axes(self) -> dict[str, list[Any]]:
-        """The grid axes and their values (the figure's panel layout)."""
-        return dict(self.sweep.grid)
-
 
 def _digest(spec: RunSpec) -> str:
     blob = json.dumps([spec.kind, spec.method, spec.params, spec.seed, spec.config],

@@ -3,7 +3,7 @@
 No bot has a process of its own: one world tick moves and charges every bot at once
 (numpy), and bots "wake" by conditions evaluated on whole arrays (arrival at the end of
 a climb, charge reaching zero or the wake-up level, an attack).  Only climbs and
-descents (:mod:`ecosim.world.swarms`) and hazards are SimPy processes.
+descents (:mod:`ecosim.world.climbs`) and hazards are SimPy processes.
 
 Support (where a bot is): ``GROUND`` (z = 0), ``TOWER`` (climbing or descending,
 z between 0 and the apex), ``WIRE`` (on a sky wire at ``(line, arc)``).
@@ -94,10 +94,6 @@ class Bots:
         self.lost: Counter[str] = Counter()
 
     # -- queries ------------------------------------------------------------------------
-    def active(self) -> np.ndarray:
-        """Alive and not shut down."""
-        return self.alive & ~self.dormant
-
     def sync_wire(self, idx: np.ndarray) -> None:
         """Recompute x, y, z of the wire bots ``idx`` from (line, arc)."""
         if len(idx):

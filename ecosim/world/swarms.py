@@ -3,7 +3,7 @@
 Rules (App. A, DESIGN.md "The ecosystem"):
 
 * Bots within sensor range of each other are linked; a connected group (scipy cKDTree
-  pairs + ``scipy.sparse.csgraph.connected_components``, rebuilt every tick for all bots
+  pairs + :func:`components`, array hook-and-compress, rebuilt every tick for all bots
   at once) of at least ``min_size`` bots is a swarm.  Only bots at the same level are
   linked (on the ground, or on wires); shut-down bots, bots climbing, and bots moving
   apart after a dispersal are not.

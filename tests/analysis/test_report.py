@@ -12,7 +12,7 @@ import pytest
 import analysis
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _ecosim(*args: str) -> subprocess.CompletedProcess:
