@@ -128,15 +128,35 @@ def episode_metrics(
     keys = run_cols + ["episode"]
     if df.empty:
         return pd.DataFrame(columns=keys + ["steps", "reward_norm", "q_norm", "q_rms"])
+    lo, scale = _reward_scale(reward_range)
+    # Group on integer codes: far faster than on categorical/object keys.
+    run_code = pd.factorize(df["run"])[0] if "run" in df else np.zeros(len(df), np.int64)
+    work, steps = _steps(df, run_code, danger_states)
+    out = _episodes(steps, lo, scale)
+    out = _with_q_at_end(out, df, work, run_code, scale).reset_index()
+    out = _with_run_columns(out, df, run_code, run_cols)
+    front = run_cols + ["episode", "steps", "agents", "reward_mean", "reward_norm",
+                        "q_total", "q_pairs", "q_norm", "q_rms"]
+    rest = [c for c in out.columns if c not in front]
+    return out[[c for c in front if c in out] + rest].sort_values(
+        [c for c in ("run", "episode") if c in out], kind="stable").reset_index(drop=True)
+
+
+def _reward_scale(reward_range: tuple[float, float] | None) -> tuple[float, float]:
+    """(r_lo, r_hi - r_lo) of the reward function; (0, 1) by default (Table 6, Eq. 21)."""
     if reward_range is None:
         lo, hi = 0.0, 1.0
     else:
         lo, hi = map(float, reward_range)
     if hi <= lo:
         raise ValueError(f"reward_range must have r_lo < r_hi (got {reward_range!r})")
-    scale = hi - lo
-    # Group on integer codes: far faster than on categorical/object keys.
-    run_code = pd.factorize(df["run"])[0] if "run" in df else np.zeros(len(df), np.int64)
+    return lo, hi - lo
+
+
+def _steps(
+    df: pd.DataFrame, run_code: np.ndarray, danger_states: Sequence[Any]
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The rows as integer-keyed columns, and one row per decision step (summed reward)."""
     work = pd.DataFrame({
         "_run": run_code,
         "episode": df["episode"].to_numpy(),
@@ -159,6 +179,11 @@ def episode_metrics(
             work[c] = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
             extra[c] = (c, "first")
     steps = work.groupby(step_keys, sort=False).agg(r=("r", "sum"), **extra).reset_index()
+    return work, steps
+
+
+def _episodes(steps: pd.DataFrame, lo: float, scale: float) -> pd.DataFrame:
+    """One row per (run, episode): step counts, rewards, inspections, danger, size, charge."""
     ep_keys = ["_run", "episode"]
     agg: dict[str, tuple[str, str]] = {"steps": ("r", "size"), "reward_mean": ("r", "mean"),
                                       "agents": ("agent", "nunique")}
@@ -176,7 +201,13 @@ def episode_metrics(
         out["danger_fraction"] = out["danger_steps"] / out["steps"]
     if "inspections" in out:
         out["inspections"] = out["inspections"].astype(np.int64)
-    # Q in force at the episode's end: the last q recorded for each (agent, s, a).
+    return out
+
+
+def _with_q_at_end(
+    out: pd.DataFrame, df: pd.DataFrame, work: pd.DataFrame, run_code: np.ndarray, scale: float
+) -> pd.DataFrame:
+    """Add q_total, q_pairs, q_norm, q_rms: the last q recorded for each (agent, s, a)."""
     if "q" in df and "s" in df and "a" in df:
         qv = df["q"].to_numpy(float)
         has_q = ~np.isnan(qv)
@@ -201,8 +232,13 @@ def episode_metrics(
     out["q_pairs"] = out["q_pairs"].fillna(0).astype(np.int64)
     out["q_norm"] = out["q_total"] / (out["q_pairs"].where(out["q_pairs"] > 0) * scale)
     out["q_rms"] = out["q_rms"] / scale
-    out = out.reset_index()
-    # Put the run columns back from the first row of each run.
+    return out
+
+
+def _with_run_columns(
+    out: pd.DataFrame, df: pd.DataFrame, run_code: np.ndarray, run_cols: list[str]
+) -> pd.DataFrame:
+    """Put the run columns back from the first row of each run; drop the run code."""
     first = df.groupby(run_code, sort=True)[run_cols].first() if run_cols else None
     if first is not None:
         first.index.name = "_run"
@@ -210,12 +246,7 @@ def episode_metrics(
         for c in ("run", "kind", "method"):
             if c in out and isinstance(df[c].dtype, pd.CategoricalDtype):
                 out[c] = out[c].astype(df[c].dtype)
-    out = out.drop(columns="_run")
-    front = run_cols + ["episode", "steps", "agents", "reward_mean", "reward_norm",
-                        "q_total", "q_pairs", "q_norm", "q_rms"]
-    rest = [c for c in out.columns if c not in front]
-    return out[[c for c in front if c in out] + rest].sort_values(
-        [c for c in ("run", "episode") if c in out], kind="stable").reset_index(drop=True)
+    return out.drop(columns="_run")
 
 
 def run_outcomes(runs: pd.DataFrame) -> pd.DataFrame:
