@@ -1,0 +1,512 @@
+"""The population machinery shared by every batched method: slots, uniforms, ethogram rows.
+
+Semantics follow the per-object controllers of :mod:`learning.methods` and
+:mod:`learning.baselines` line by line; only the layout differs:
+
+* knowledge is one array per knowledge field with the slot as first axis; a state table
+  has one extra row (index ``S``) for states outside the action sets (terminal states,
+  value 0, never updated);
+* an action is stored by its position k in A(s) (A(s) is fixed per state), so
+  ``Q[slot, s, k]`` is Q(s, A(s)[k]); ``act_idx[s, k]`` gives its index among all actions;
+* each slot draws its uniforms from its own generator, in small blocks (the sequence of
+  ``rng.random(n)`` does not depend on the block size, so a slot consumes exactly the
+  numbers the per-object controller's 4,096-blocks would);
+* an ethogram step is one row of a growing columnar buffer; :meth:`Population.end`
+  expands the steps of the given slots into Table 1 rows (one per action of A(s)) in one
+  pass, in the order a per-object run would concatenate them.
+
+Exactness: every update is the same IEEE operation in the same order as the reference;
+numpy's vectorised ``exp`` may differ from
+``math.exp`` in the last bit, so a softmax draw whose uniform falls within 1e-12 of a
+cumulative boundary is redone by the reference's own function, and where a recorded value
+depends on the softmax weights (the gradient-bandit and actor-critic baselines) they are
+computed with ``math.exp``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Hashable, Mapping, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from learning.controller import method_class
+from learning.errors import ParameterError
+from learning.ethogram import Ethogram, _label_array
+from learning.roughsets import ethogram_coverage
+
+__all__ = ["P_AT", "Population", "SlotUniforms", "make_population", "population_names"]
+
+_REGISTRY: dict[str, type[Population]] = {}
+
+P_AT = ("after", "decision")
+"""When ``p`` is read for the ethogram: after the step's update, or at decision time."""
+
+
+def register_population(cls):
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def population_names() -> list[str]:
+    """Methods that have a batched population."""
+    return sorted(_REGISTRY)
+
+
+def make_population(
+    name: str,
+    action_sets: Mapping[Hashable, Sequence[Hashable]],
+    *,
+    decide_by_reward: bool = False,
+    p_at: str = "after",
+    capacity: int = 16,
+    **params: Any,
+) -> Population:
+    """A population of method ``name`` over ``action_sets`` (state -> A(s)).
+
+    Parameters are those of ``learning.make(name, ...)`` and are validated the same way.
+    """
+    if name not in _REGISTRY:
+        raise ParameterError(
+            f"no batched population for {name!r}; batched: {', '.join(population_names())}"
+        )
+    cls = method_class(name)
+    fields = {f.name for f in dataclasses.fields(cls.Params)}
+    unknown = sorted(set(params) - fields)
+    if unknown:
+        raise ParameterError(
+            f"{name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
+            f"known: {', '.join(sorted(fields)) or '(none)'}"
+        )
+    return _REGISTRY[name](
+        cls.Params(**params), action_sets, decide_by_reward=decide_by_reward, p_at=p_at,
+        capacity=capacity,
+    )
+
+
+class SlotUniforms:
+    """Uniform [0, 1) numbers per slot, each slot from its own generator, drawn in blocks."""
+
+    __slots__ = ("block", "buf", "gens", "pos")
+
+    def __init__(self, block: int = 32) -> None:
+        self.block = block
+        self.gens: list[np.random.Generator | None] = []
+        self.buf = np.zeros((0, block))
+        self.pos = np.zeros(0, np.int64)
+
+    def grow(self, cap: int) -> None:
+        n = len(self.gens)
+        self.gens.extend([None] * (cap - n))
+        self.buf = np.concatenate([self.buf, np.zeros((cap - n, self.block))])
+        self.pos = np.concatenate([self.pos, np.full(cap - n, self.block, np.int64)])
+
+    def set(self, slot: int, rng: np.random.Generator) -> None:
+        self.gens[slot] = rng
+        self.pos[slot] = self.block  # lazily: nothing is drawn until the slot needs it
+
+    def draw(self, slots: np.ndarray) -> np.ndarray:
+        """One uniform for each of ``slots`` (distinct), the next of each slot's stream."""
+        pos = self.pos[slots]
+        empty = pos >= self.block
+        if empty.any():
+            for s in slots[empty].tolist():
+                self.buf[s] = self.gens[s].random(self.block)
+            pos[empty] = 0
+        u = self.buf[slots, pos]
+        self.pos[slots] = pos + 1
+        return u
+
+
+class _Steps:
+    """A growing columnar buffer of decision steps (one row per step)."""
+
+    def __init__(self, K: int) -> None:
+        self.K = K
+        self.n = 0
+        self.cap = 0
+        self.cols: dict[str, np.ndarray] = {}
+        self.extra_names: list[str] = []
+
+    def _grow(self, need: int, template: Mapping[str, np.ndarray]) -> None:
+        cap = max(1024, self.cap * 2, need)
+        for name, v in template.items():
+            old = self.cols.get(name)
+            shape = (cap, *v.shape[1:])
+            new = np.empty(shape, v.dtype if v.dtype.kind != "U" else object)
+            if old is not None:
+                new[: self.n] = old[: self.n]
+            elif self.n:
+                new[: self.n] = _missing(new.dtype)
+            self.cols[name] = new
+        self.cap = cap
+
+    def append(self, cols: Mapping[str, np.ndarray]) -> None:
+        k = len(cols["slot"])
+        if not k:
+            return
+        n = self.n
+        if n + k > self.cap or any(c not in self.cols for c in cols):
+            self._grow(n + k, cols)
+        for name, v in cols.items():
+            self.cols[name][n : n + k] = v
+        self.n = n + k
+
+    def clear(self) -> None:
+        self.n = 0
+
+
+def _missing(dtype: np.dtype) -> Any:
+    return None if dtype.kind == "O" else (np.nan if dtype.kind == "f" else 0)
+
+
+class Population:
+    """Many controllers of one method: knowledge arrays indexed by slot.
+
+    Subclasses set ``name``, ``fields`` (knowledge arrays: name -> (shape after the slot
+    axis as a function of S, K, A; dtype; initial value)) and implement :meth:`act`,
+    :meth:`_observe` and, for episodic learning, :meth:`_learn`.
+
+    Args:
+        params: the method's validated hyperparameters (``learning.make``'s Params).
+        action_sets: state -> A(s), fixed for the population's life.
+        decide_by_reward: ``d = 1`` when ``r >= r_ref`` instead of by the choice.
+        p_at: ``"after"``: ``p`` holds the preference after the step's update;
+            ``"decision"``: the preference in force when the decision was made (Table 1).
+        capacity: initial number of slots (grows as needed).
+    """
+
+    name: ClassVar[str] = ""
+    fields: ClassVar[dict[str, tuple]] = {}
+    q_is_p: ClassVar[bool] = False  # the ethogram's q column repeats the recorded values
+    nonfinite_p: ClassVar[bool] = False  # vals may hold -inf at invalid positions
+
+    def __init__(
+        self,
+        params: Any,
+        action_sets: Mapping[Hashable, Sequence[Hashable]],
+        *,
+        decide_by_reward: bool = False,
+        p_at: str = "after",
+        capacity: int = 16,
+    ) -> None:
+        if p_at not in P_AT:
+            raise ParameterError(f"'p_at' must be one of {P_AT} (got {p_at!r})")
+        self.params = params
+        self.decide_by_reward = decide_by_reward
+        self.p_at = p_at
+        self.states: list[Hashable] = list(action_sets)
+        self.action_sets = {s: tuple(action_sets[s]) for s in self.states}
+        if not self.states or not all(self.action_sets.values()):
+            raise ParameterError("every state needs a non-empty action set")
+        actions: list[Hashable] = []
+        aidx: dict[Hashable, int] = {}
+        for s in self.states:
+            for a in self.action_sets[s]:
+                if a not in aidx:
+                    aidx[a] = len(actions)
+                    actions.append(a)
+        self.actions = actions
+        self._aidx = aidx
+        self._aidx_str = {str(a): i for a, i in aidx.items()}
+        S, A = len(self.states), len(actions)
+        K = max(len(v) for v in self.action_sets.values())
+        self.S, self.K, self.A = S, K, A
+        self.n_act = np.array([len(self.action_sets[s]) for s in self.states] + [1], np.int64)
+        self.act_idx = np.full((S + 1, K), -1, np.int64)
+        for i, s in enumerate(self.states):
+            self.act_idx[i, : len(self.action_sets[s])] = [aidx[a] for a in self.action_sets[s]]
+        self.valid = self.act_idx >= 0
+        self.state_labels = _label_array(self.states)
+        self.action_labels = _label_array(actions)
+        self.act_labels = self.action_labels[np.maximum(self.act_idx, 0)]
+        self._sidx = {s: i for i, s in enumerate(self.states)}
+        ints = [s for s in self.states if isinstance(s, (int, np.integer)) and not isinstance(s, bool)]
+        self._lut = None
+        if len(ints) == S and min(ints) >= 0 and max(ints) < 1 << 16:
+            self._lut = np.full(max(ints) + 2, S, np.int64)
+            self._lut[np.asarray(ints)] = np.arange(S)
+        self.cap = 0
+        self.uniforms = SlotUniforms()
+        self.know: dict[str, np.ndarray] = {}
+        self.agent: list[Hashable] = []
+        self.episode = np.zeros(0, np.int64)
+        self.in_use = np.zeros(0, bool)
+        self.count = np.zeros(0, np.int64)  # steps recorded this episode (t when none given)
+        # the step in flight (between act and observe), per slot
+        self.has_last = np.zeros(0, bool)
+        self.last_s = np.zeros(0, np.int64)
+        self.last_k = np.zeros(0, np.int64)
+        self.last_vals = np.zeros((0, K))
+        self._free: list[int] = []
+        self._steps = _Steps(K)
+        self._grow(capacity)
+
+    # -- slots ---------------------------------------------------------------------------
+    def _shape(self, spec: tuple) -> tuple[int, ...]:
+        dims = {"S": self.S + 1, "K": self.K, "A": self.A}
+        return tuple(dims[d] for d in spec)
+
+    def _grow(self, cap: int) -> None:
+        old = self.cap
+        if cap <= old:
+            return
+        for f, (spec, dtype, init) in self.fields.items():
+            extra = np.full((cap - old, *self._shape(spec)), init, dtype)
+            self.know[f] = np.concatenate([self.know[f], extra]) if f in self.know else extra
+        self._grow_private(old, cap)
+
+        def pad(a, fill, dtype=None):
+            return np.concatenate([a, np.full((cap - old, *a.shape[1:]), fill, dtype or a.dtype)])
+
+        self.episode = pad(self.episode, 0)
+        self.in_use = pad(self.in_use, False)
+        self.count = pad(self.count, 0)
+        self.has_last = pad(self.has_last, False)
+        self.last_s = pad(self.last_s, 0)
+        self.last_k = pad(self.last_k, 0)
+        self.last_vals = pad(self.last_vals, 0.0)
+        self.agent.extend([None] * (cap - old))
+        self.uniforms.grow(cap)
+        self._free.extend(range(cap - 1, old - 1, -1))
+        self.cap = cap
+
+    def _grow_private(self, old: int, cap: int) -> None:
+        """Subclasses: extend per-slot private arrays (not knowledge) to ``cap``."""
+
+    def _reset_private(self, slot: int) -> None:
+        """Subclasses: reset per-slot private state for a new controller."""
+
+    def alloc(self, rng: np.random.Generator, agent: Hashable = 0, episode: int = 0) -> int:
+        """A slot for a new controller with initial knowledge, drawing from ``rng``."""
+        if not self._free:
+            self._grow(max(16, 2 * self.cap))
+        slot = self._free.pop()
+        for f, (spec, dtype, init) in self.fields.items():
+            self.know[f][slot] = init
+        self.in_use[slot] = True
+        self.agent[slot] = agent
+        self.episode[slot] = episode
+        self.count[slot] = 0
+        self.has_last[slot] = False
+        self.uniforms.set(slot, rng)
+        self._reset_private(slot)
+        return slot
+
+    def release(self, slot: int) -> None:
+        """Give ``slot`` back (its steps must have been ended with :meth:`end`)."""
+        self.in_use[slot] = False
+        self.agent[slot] = None
+        self.uniforms.gens[slot] = None
+        self._free.append(slot)
+
+    # -- knowledge -----------------------------------------------------------------------
+    def knowledge(self, slot: int) -> dict[str, np.ndarray]:
+        """A copy of what ``slot`` knows (a bot carries it; :meth:`load_knowledge` takes it)."""
+        return {f: self.know[f][slot].copy() for f in self.fields}
+
+    def load_knowledge(self, slot: int, knowledge: Mapping[str, np.ndarray]) -> None:
+        """Replace what ``slot`` knows by ``knowledge`` (from :meth:`knowledge`)."""
+        for f in self.fields:
+            self.know[f][slot] = knowledge[f]
+
+    def copy_knowledge(self, src: np.ndarray | int, dst: np.ndarray | int) -> None:
+        """dst slots learn what src slots know (arrays of equal length, or ints)."""
+        for f in self.fields:
+            a = self.know[f]
+            a[dst] = a[src]
+
+    # -- labels --------------------------------------------------------------------------
+    def encode(self, states: Sequence[Hashable] | np.ndarray) -> np.ndarray:
+        """State indices of state labels (states outside the action sets -> ``S``)."""
+        if self._lut is not None:
+            arr = np.asarray(states)
+            if arr.dtype.kind in "iu":
+                ok = (arr >= 0) & (arr < len(self._lut) - 1)
+                return np.where(ok, self._lut[np.where(ok, arr, len(self._lut) - 1)], self.S)
+        return np.fromiter((self._sidx.get(s, self.S) for s in states), np.int64)
+
+    def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Action labels of positions ``k`` in A(s) for state indices ``s``."""
+        return self.act_labels[s, k]
+
+    # -- the protocol --------------------------------------------------------------------
+    def act(self, slots: np.ndarray, s: np.ndarray) -> np.ndarray:  # pragma: no cover
+        """Choose for every slot in ``slots`` (distinct) in state index ``s``: positions k."""
+        raise NotImplementedError
+
+    def observe(
+        self,
+        slots: np.ndarray,
+        r: np.ndarray,
+        s_next: np.ndarray,
+        *,
+        pc: np.ndarray | None = None,
+        t: np.ndarray | float | None = None,
+        extra: Mapping[str, np.ndarray] | None = None,
+    ) -> None:
+        """Learn from the step each slot last acted in (reward ``r``, next state index)."""
+        slots = np.asarray(slots, np.int64)
+        if not len(slots):
+            return
+        if not self.has_last[slots].all():
+            raise ParameterError("observe() for a slot that has not acted since its last observe")
+        r = np.asarray(r, float)
+        self._observe(slots, r, np.asarray(s_next, np.int64), pc, t, extra)
+        self.has_last[slots] = False
+
+    def _observe(self, slots, r, s_next, pc, t, extra) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def _record(
+        self,
+        slots: np.ndarray,
+        s: np.ndarray,
+        k: np.ndarray,
+        vals: np.ndarray,
+        r: np.ndarray,
+        r_ref: np.ndarray,
+        pc: Any,
+        t: Any,
+        extra: Mapping[str, np.ndarray] | None,
+        private: Mapping[str, np.ndarray] | None = None,
+    ) -> None:
+        n = len(slots)
+        if t is None:
+            tt = self.count[slots].astype(float)
+        else:
+            tt = np.broadcast_to(np.asarray(t, float), (n,))
+        self.count[slots] += 1
+        cols = {
+            "slot": slots,
+            "t": tt,
+            "s": s,
+            "pc": np.full(n, -1, np.int64) if pc is None else np.broadcast_to(np.asarray(pc, np.int64), (n,)),
+            "k": k,
+            "vals": vals,
+            "r": r,
+            "r_ref": np.broadcast_to(np.asarray(r_ref, float), (n,)),
+        }
+        if extra:
+            for name, v in extra.items():
+                if name not in self._steps.extra_names:
+                    self._steps.extra_names.append(name)
+                v = np.broadcast_to(np.asarray(v), (n,))
+                cols["x:" + name] = v if v.dtype.kind in "iufb" else v.astype(object)
+        if private:
+            cols.update(private)
+        self._steps.append(cols)
+
+    # -- episode end -----------------------------------------------------------------------
+    def end(self, slots: Sequence[int] | np.ndarray) -> Ethogram:
+        """Close the episode of ``slots``: their ethograms stacked in that order.
+
+        Does each slot's episodic learning (as its per-object ``end_episode``) and starts
+        its next episode.  Steps of other slots stay in the buffer.
+        """
+        slots = np.asarray(slots, np.int64)
+        st = self._steps
+        n = st.n
+        rank = np.full(self.cap, -1, np.int64)
+        rank[slots] = np.arange(len(slots))
+        self._before_end(slots)
+        n = st.n
+        if n:
+            sl = st.cols["slot"][:n]
+            valid = sl >= 0
+            rr = np.where(valid, rank[np.where(valid, sl, 0)], -1)
+            rows = np.flatnonzero(rr >= 0)
+            rows = rows[np.argsort(rr[rows], kind="stable")]
+        else:
+            rows = np.zeros(0, np.int64)
+        eth, per = self._expand(rows, slots)
+        if len(rows):
+            self._learn(slots, rows, per, eth)
+            st.cols["slot"][rows] = -1
+            if not (st.cols["slot"][:n] >= 0).any():
+                st.clear()
+        self.episode[slots] += 1
+        self.count[slots] = 0
+        self.has_last[slots] = False
+        self._after_end(slots)
+        return eth
+
+    def _before_end(self, slots: np.ndarray) -> None:
+        """Subclasses: pending work before the steps are expanded (SARSA's last update)."""
+
+    def _after_end(self, slots: np.ndarray) -> None:
+        """Subclasses: per-slot resets after the episode."""
+
+    def _learn(self, slots, rows, per, eth: Ethogram) -> None:
+        """Subclasses: episodic learning. ``per`` lists (slot, step rows range, ethogram
+        row range) for every slot with steps, in order."""
+
+    def _expand(self, rows: np.ndarray, slots: np.ndarray) -> tuple[Ethogram, list]:
+        """Table 1 rows of the steps ``rows`` (already in output order)."""
+        if not len(rows):
+            return Ethogram({}), []
+        c = self._steps.cols
+        slot = c["slot"][rows]
+        s = c["s"][rows]
+        n_per = self.n_act[s]
+        ends = np.cumsum(n_per)
+        starts = ends - n_per
+        total = int(ends[-1])
+        rep = np.repeat(np.arange(len(rows)), n_per)
+        kpos = np.arange(total) - starts[rep]
+        s_rep = s[rep]
+        vals = c["vals"][rows]
+        p = vals[rep, kpos]
+        chosen = starts + c["k"][rows]
+        r = np.zeros(total)
+        r[chosen] = c["r"][rows]
+        r_ref = c["r_ref"][rows][rep]
+        if self.decide_by_reward:
+            d = (r >= np.nan_to_num(r_ref, nan=-np.inf)).astype(np.int8)
+        else:
+            d = np.zeros(total, np.int8)
+            d[chosen] = 1
+        # one agent label per slot: int64 when all are integers, as a per-object ethogram
+        uniq, inv = np.unique(slot, return_inverse=True)
+        agent = _label_array([self.agent[x] for x in uniq.tolist()])[inv][rep]
+        cols: dict[str, np.ndarray] = {
+            "episode": self.episode[slot][rep],
+            "t": c["t"][rows][rep],
+            "agent": agent,
+            "s": self.state_labels[s_rep],
+            "pc": c["pc"][rows][rep],
+            "a": self.act_labels[s_rep, kpos],
+            "p": p,
+            "q": p.copy() if self.q_is_p else np.full(total, np.nan),
+            "r": r,
+            "d": d,
+            "r_ref": r_ref,
+        }
+        for name in self._steps.extra_names:
+            v = c["x:" + name][rows]
+            if v.dtype.kind in "iub":
+                v = v.astype(np.int64)
+            elif v.dtype.kind == "f":
+                v = v.astype(float)
+            else:
+                v = np.asarray([None if x is None else str(x) for x in v.tolist()], dtype=object)
+            cols[name] = v[rep]
+        # per slot: (slot, step rows slice, ethogram rows slice); rows are grouped by slot
+        change = np.flatnonzero(np.diff(slot)) + 1
+        b0 = np.concatenate(([0], change))
+        b1 = np.concatenate((change, [len(rows)]))
+        per = [
+            (int(slot[i]), slice(int(i), int(j)), slice(int(starts[i]), int(ends[j - 1])))
+            for i, j in zip(b0.tolist(), b1.tolist())
+        ]
+        return Ethogram(cols), per
+
+    # -- helpers for the methods ---------------------------------------------------------
+    def coverage_of(self, eth: Ethogram, rows: slice, attributes: Sequence[str]):
+        """Rough coverage (Eq. 26, 37) of one slot's ethogram rows: (result, {action index: ν̄})."""
+        cols = {k: v[rows].copy() for k, v in eth.columns.items()}
+        res = ethogram_coverage(cols, tuple(attributes))
+        labels = res.actions.tolist()
+        idx = [self._aidx.get(a, self._aidx_str.get(str(a))) for a in labels]
+        return res, dict(zip(idx, res.per_action.tolist(), strict=True)), idx

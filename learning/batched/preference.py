@@ -1,0 +1,138 @@
+"""Batched preference methods: IRC (Alg. 2), RCRC (Alg. 3), AC (Alg. 4), ACRC (Alg. 5).
+
+The same lines as :mod:`learning.methods.comparison` and :mod:`learning.methods.actor_critic`,
+over arrays: ``p[slot, s, k]`` is p(s, A(s)[k]); the Gibbs softmax (Eq. 24) draws one
+uniform per deciding slot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learning.batched.base import Population, register_population
+from learning.policies import sample_softmax
+
+__all__ = ["ACPopulation", "ACRCPopulation", "IRCPopulation", "RCRCPopulation"]
+
+
+def softmax_draw(prefs: np.ndarray, valid: np.ndarray, n: np.ndarray, u: np.ndarray):
+    """Index drawn from the Eq. 24 softmax of each row of ``prefs`` (``sample_softmax``).
+
+    Positions outside A(s) (``~valid``) weigh 0; the cumulative sum runs left to right as
+    the reference loop does; a uniform above the total (rounding) takes the last action.
+    The result is the reference's index exactly (near-boundary rows are redone with it).
+    """
+    x = np.where(valid, prefs, -np.inf)
+    m = x.max(axis=1, keepdims=True)
+    e = np.exp(x - m)  # Eq. 24, shifted by max p
+    c = np.cumsum(e, axis=1)
+    target = u * c[:, -1]
+    i = np.minimum((c <= target[:, None]).sum(axis=1), n - 1)
+    # numpy's exp may differ from math.exp in the last bit: where the draw lies that close
+    # to a boundary, redo the row exactly as the reference does (math.exp, same loop)
+    near = (np.abs(c - target[:, None]) <= 1e-12 * c[:, -1:]).any(axis=1)
+    for j in np.flatnonzero(near).tolist():
+        i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
+    return i
+
+
+class _Preference(Population):
+    """Gibbs-softmax actor over p(s, a), all starting at 0 (Alg. 2-5)."""
+
+    fields = {"p": (("S", "K"), float, 0.0)}
+
+    def act(self, slots: np.ndarray, s: np.ndarray) -> np.ndarray:
+        slots = np.asarray(slots, np.int64)
+        s = np.asarray(s, np.int64)
+        prefs = self.know["p"][slots, s]
+        k = softmax_draw(prefs, self.valid[s], self.n_act[s], self.uniforms.draw(slots))
+        self.last_s[slots] = s
+        self.last_k[slots] = k
+        self.last_vals[slots] = prefs
+        self.has_last[slots] = True
+        return k
+
+    def _observe(self, slots, r, s_next, pc, t, extra) -> None:
+        s = self.last_s[slots]
+        k = self.last_k[slots]
+        vals = self.last_vals[slots]
+        rows = np.arange(len(slots))
+        new_p, r_ref = self._update(slots, s, k, r, s_next, vals[rows, k])
+        self.know["p"][slots, s, k] = new_p
+        if self.p_at == "after":
+            vals[rows, k] = new_p
+        self._record(slots, s, k, vals, r, r_ref, pc, t, extra)
+
+    def _update(self, slots, s, k, r, s_next, p_sa):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class _RoughReference:
+    """r̄ from rough coverage (Eq. 26) of each slot's episode ethogram (Alg. 3, 5)."""
+
+    def _reference(self, slots, s, k):
+        if self.params.reference == "action":
+            return self.know["r_bar_a"][slots, self.act_idx[s, k]]
+        return self.know["r_bar"][slots]
+
+    def _learn(self, slots, rows, per, eth) -> None:
+        r_bar, r_bar_a = self.know["r_bar"], self.know["r_bar_a"]
+        for slot, _, erows in per:
+            # Alg. 3/5: extract the ethogram, discretise it, compute r_bar as in Eq. 26
+            res, nu_bar, _ = self.coverage_of(eth, erows, self.params.attributes)
+            r_bar[slot] = res.overall  # Eq. 26 over all blocks
+            if nu_bar:
+                r_bar_a[slot, list(nu_bar)] = list(nu_bar.values())  # Eq. 26 per action
+
+
+@register_population
+class IRCPopulation(_Preference):
+    name = "irc"
+    fields = {**_Preference.fields, "r_bar": ((), float, 0.0)}
+
+    def _update(self, slots, s, k, r, s_next, p_sa):
+        prm = self.params
+        r_bar = self.know["r_bar"][slots]
+        p_sa = p_sa + float(prm.beta) * (r - r_bar)  # Eq. 22: p <- p + beta [r - r_bar]
+        self.know["r_bar"][slots] = r_bar + float(prm.alpha) * (r - r_bar)  # Eq. 23
+        return p_sa, r_bar
+
+
+@register_population
+class RCRCPopulation(_RoughReference, _Preference):
+    name = "rcrc"
+    fields = {**_Preference.fields, "r_bar": ((), float, 0.0), "r_bar_a": (("A",), float, 0.0)}
+
+    def _update(self, slots, s, k, r, s_next, p_sa):
+        r_bar = self._reference(slots, s, k)
+        return p_sa + float(self.params.beta) * (r - r_bar), r_bar  # Alg. 3
+
+
+@register_population
+class ACPopulation(_Preference):
+    name = "ac"
+    fields = {**_Preference.fields, "V": (("S",), float, 0.0), "count": (("S",), np.int64, 0)}
+
+    def _delta(self, slots, s, r, s_next):
+        V, count = self.know["V"], self.know["count"]
+        n = count[slots, s] + 1  # Alg. 4: Count(s) <- Count(s) + 1
+        count[slots, s] = n
+        v = V[slots, s]
+        v = v + (r - v) / n  # Alg. 4: V(s) <- V(s) + 1/Count(s) [r - V(s)]
+        V[slots, s] = v
+        return r + float(self.params.gamma) * V[slots, s_next] - v  # Eq. 27
+
+    def _update(self, slots, s, k, r, s_next, p_sa):
+        delta = self._delta(slots, s, r, s_next)
+        return p_sa + float(self.params.beta) * delta, np.nan  # Eq. 28
+
+
+@register_population
+class ACRCPopulation(_RoughReference, ACPopulation):
+    name = "acrc"
+    fields = {**ACPopulation.fields, "r_bar": ((), float, 0.0), "r_bar_a": (("A",), float, 0.0)}
+
+    def _update(self, slots, s, k, r, s_next, p_sa):
+        delta = self._delta(slots, s, r, s_next)
+        r_bar = self._reference(slots, s, k)
+        return p_sa + float(self.params.beta) * (delta - r_bar), r_bar  # Eq. 29
