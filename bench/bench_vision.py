@@ -4,7 +4,7 @@ Run from the repository root::
 
     python bench/bench_vision.py                      # everything (about 5-10 minutes)
     python bench/bench_vision.py --only motion        # the pipeline only (seconds)
-    python bench/bench_vision.py --only lateness --lateness-seconds 30
+    python bench/bench_vision.py --only lateness --lateness-seconds 30 --hog 0 1
     python bench/bench_vision.py --only learning --seeds 5 --methods irc toe
 
 1. Motion pipeline (difference, threshold, count, centroid) in frames per second on one
@@ -13,7 +13,10 @@ Run from the repository root::
    countNonZero + moments) and a numpy one.  Best and median of repeats, and the ratios.
 2. Lateness of the 30 Hz real-time loop: the tracker spawned in its own process
    (``vision.spawn_tracker``), lateness mean / p99 / max and missed deadlines from its
-   manifest, with the load average before and after (the machine may be shared).
+   manifest, with the load average before and after (the machine may be shared), beside
+   0 or more CPU-bound processes (``--hog 0 1``: each run alone and beside one hog), with
+   the default scheduling (SCHED_FIFO where permitted) and, with ``--scheduler-off``,
+   plain time-sharing.
 3. Learning: mean Eq. 21 reward over the last half of 5-minute runs (synthetic rig,
    faster than real time), each method against ``random`` on the same seeds; the paired
    difference per seed, its mean and standard deviation.
@@ -110,24 +113,54 @@ def bench_motion(chunks: int, per_chunk: int = 20) -> dict:
 
 
 # -- 2. real-time lateness -------------------------------------------------------------------
-def bench_lateness(seconds: float, runs: int, priority: int | None) -> list[dict]:
-    """Real-time runs of the spawned tracker, default scheduling and (if given) SCHED_FIFO."""
+def _hog(stop) -> None:
+    """A CPU-bound process (pure Python arithmetic) until ``stop`` is set."""
+    x = 0
+    while not stop.is_set():
+        for i in range(100_000):
+            x = (x * 31 + i) % 1_000_003
+
+
+def bench_lateness(
+    seconds: float, runs: int, priority: int | None, hogs: list[int], off: bool = False
+) -> list[dict]:
+    """Real-time runs of the spawned tracker: the config's default scheduling (SCHED_FIFO
+    where permitted), ``priority`` if given, and with ``off`` the plain time-sharing
+    scheduler (``realtime_priority: 0``); each beside 0 or more CPU hogs (``hogs``),
+    interleaved run by run."""
+    import multiprocessing as mp
+
     import vision
     from learning.records import read_manifest
 
+    ctx = mp.get_context("spawn")
+    prios: list[int | None] = [None] + ([priority] if priority else []) + ([0] if off else [])
     out = []
-    for prio in [None] + ([priority] if priority else []):
-        for k in range(runs):
-            with tempfile.TemporaryDirectory() as d:
-                load0 = os.getloadavg()
-                section = {"method": "random", "realtime_priority": prio}
-                h = vision.spawn_tracker(section, d, duration=seconds, seed=k + 1)
-                status = h.wait()
-                m = read_manifest(d)
+    for k in range(runs):
+        for n_hog in hogs:
+            for prio in prios:
+                stop = ctx.Event()
+                procs = [ctx.Process(target=_hog, args=(stop,), daemon=True) for _ in range(n_hog)]
+                for p in procs:
+                    p.start()
+                try:
+                    with tempfile.TemporaryDirectory() as d:
+                        load0 = os.getloadavg()
+                        section = {"method": "random"}
+                        if prio is not None:
+                            section["realtime_priority"] = prio
+                        h = vision.spawn_tracker(section, d, duration=seconds, seed=k + 1)
+                        status = h.wait()
+                        m = read_manifest(d)
+                finally:
+                    stop.set()
+                    for p in procs:
+                        p.join(5)
                 out.append(
                     {
                         "status": status,
                         "scheduler": m.get("scheduler"),
+                        "hogs": n_hog,
                         **m["lateness"],
                         "load_before": load0,
                         "load_after": os.getloadavg(),
@@ -200,8 +233,19 @@ def main() -> None:
     ap.add_argument(
         "--realtime-priority",
         type=int,
-        default=10,
-        help="also measure with SCHED_FIFO at this priority (0: skip)",
+        default=0,
+        help="also measure with SCHED_FIFO at this priority (default 0: skip)",
+    )
+    ap.add_argument(
+        "--hog",
+        type=int,
+        nargs="+",
+        default=[0, 1],
+        help="lateness beside this many CPU-bound processes (each count a run; default 0 1)",
+    )
+    ap.add_argument(
+        "--scheduler-off", action="store_true",
+        help="also measure with realtime_priority 0 (plain time-sharing, no priority change)",
     )
     ap.add_argument("--methods", nargs="+", default=["irc", "toe"])
     ap.add_argument("--seeds", type=int, default=5)
@@ -224,12 +268,14 @@ def main() -> None:
             )
     if "lateness" in parts:
         r = results["lateness"] = bench_lateness(
-            a.lateness_seconds, a.lateness_runs, a.realtime_priority or None
+            a.lateness_seconds, a.lateness_runs, a.realtime_priority or None, a.hog,
+            a.scheduler_off,
         )
         print(f"real-time loop at 30 Hz, {a.lateness_seconds:.0f} s per run")
         for k, row in enumerate(r):
             print(
-                f"  run {k + 1} [{row['scheduler']}]: {row['status']}: lateness mean {row['mean_ms']:.2f} ms, p99 "
+                f"  run {k + 1} [{row['scheduler']}; {row['hogs']} CPU hog(s)]: {row['status']}: "
+                f"lateness mean {row['mean_ms']:.2f} ms, p99 "
                 f"{row['p99_ms']:.2f} ms, max {row['max_ms']:.2f} ms, missed {row['missed_deadlines']}"
                 f"/{row['ticks']}; load avg {row['load_before'][0]:.2f} -> {row['load_after'][0]:.2f}"
             )

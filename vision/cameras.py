@@ -82,6 +82,8 @@ class SyntheticCamera(Camera):
         self.name = "synthetic"
         self.frames = 0
         self.fail_after = fail_after
+        self.reuse_frames = False
+        self._ring = [np.empty((spec.height, spec.width, 3), np.uint8) for _ in range(3)]
 
     def read(self, t: float) -> np.ndarray:
         if self.fail_after is not None and self.frames >= self.fail_after:
@@ -89,7 +91,10 @@ class SyntheticCamera(Camera):
                 f"camera synthetic stopped delivering frames after {self.frames} frames"
             )
         self.frames += 1
-        return self.rig.render(t, self.pan(t))
+        # reuse_frames: three preallocated frames in turn (for a loop that keeps at most
+        # the previous frame, as the real-time tracker does: no allocation per tick)
+        buf = self._ring[self.frames % 3] if self.reuse_frames else None
+        return self.rig.render(t, self.pan(t), out=buf)
 
     def truth(self) -> tuple[float, float]:
         return self.rig.last_truth

@@ -202,10 +202,14 @@ class VisionConfig(_Section):
     )
     duration: float = Field(60.0, gt=0, description="Length of a tracker run (s).")
     realtime_priority: int | None = Field(
-        None,
-        ge=1,
+        10,
+        ge=0,
         le=99,
-        description="Real-time runs: ask for SCHED_FIFO at this priority (Linux; kept as default if refused).",
+        description=(
+            "Real-time runs: ask for SCHED_FIFO at this priority (Linux); where refused, a "
+            "higher time-sharing priority (nice -10), else the default with one logged line. "
+            "0 or null: the default scheduling."
+        ),
     )
     camera: CameraConfig = Field(default_factory=CameraConfig, description="Frame source.")
     rig: RigConfig = Field(default_factory=RigConfig, description="The synthetic rig.")

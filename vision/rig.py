@@ -128,12 +128,17 @@ class Rig:
         return self.spec.width / 2 + (x_deg - pan) * self.ppd - 0.5
 
     # -- rendering ---------------------------------------------------------------------
-    def render(self, t: float, pan: float) -> np.ndarray:
-        """The BGR frame the camera takes at time ``t`` with the servo at ``pan`` degrees."""
+    def render(self, t: float, pan: float, out: np.ndarray | None = None) -> np.ndarray:
+        """The BGR frame the camera takes at time ``t`` with the servo at ``pan`` degrees
+        (drawn into ``out`` when given: a real-time loop reuses its frame buffers)."""
         s = self.spec
         pan = min(max(pan, -s.pan_range_deg), s.pan_range_deg)
         x0 = int(round((self._half_span + pan) * self.ppd - s.width / 2))
-        frame = self.backdrop[:, x0 : x0 + s.width].copy()
+        if out is None:
+            frame = self.backdrop[:, x0 : x0 + s.width].copy()
+        else:
+            frame = out
+            np.copyto(frame, self.backdrop[:, x0 : x0 + s.width])
         # Columns are snapped to whole pixels of the backdrop, the target is drawn at the
         # same snapped pan so that both move together.
         pan_px = (x0 + s.width / 2) / self.ppd - self._half_span

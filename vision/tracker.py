@@ -17,6 +17,7 @@ plain ``simpy.Environment``, for sweeps (synthetic rig and emulated servo only).
 from __future__ import annotations
 
 import gc
+import logging
 import math
 import os
 import queue
@@ -43,6 +44,8 @@ from vision.servo import Servo, ServoSpec, open_servo
 from vision.state import LOST, reward, state
 
 __all__ = ["Tracker", "run_tracker"]
+
+_log = logging.getLogger("vision.tracker")
 
 _CORE_TYPES = {
     "episode": pa.int64(),
@@ -161,7 +164,8 @@ class Tracker:
         self.rewards: list[tuple[float, float]] = []  # (t, r) of every observed step
         self.truth_rewards: list[float] = []
         self.truth_in_view = 0
-        self.lateness: list[float] = []
+        self.lateness = np.zeros(0)  # s, one per real-time tick (preallocated by the loop)
+        self._n_late = 0
         self.missed = 0
 
     # -- set-up ---------------------------------------------------------------------------
@@ -244,15 +248,23 @@ class Tracker:
             self.emulator.drain()
 
     def _scheduler(self) -> str:
-        """Ask for SCHED_FIFO if configured (threads started later inherit it)."""
+        """Ask for SCHED_FIFO (threads started later inherit it); where refused, nice -10;
+        else keep the default and say so in one logged line."""
         prio = self.cfg.realtime_priority
-        if prio is None:
+        if not prio:
             return "default"
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            return f"SCHED_FIFO {prio}"
         except (AttributeError, OSError) as exc:
-            return f"default (SCHED_FIFO {prio} refused: {exc})"
-        return f"SCHED_FIFO {prio}"
+            refused = f"SCHED_FIFO {prio} refused: {exc}"
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, -10)
+            return f"nice -10 ({refused})"
+        except (AttributeError, OSError) as exc:
+            msg = f"default ({refused}; nice -10 refused: {exc})"
+        _log.warning("tracker: real-time loop runs with the %s", msg)
+        return msg
 
     def _episode_length(self) -> float:
         e = self.cfg.episode
@@ -280,12 +292,18 @@ class Tracker:
         last_seen = last_decision = env.now
         episode_end = env.now + self._episode_length()
         next_progress = 0.0
+        if rt:  # preallocated: the loop allocates nothing that the collector must chase
+            self.lateness = np.zeros(max(n_ticks, 1))
+            late = self.lateness
+            if hasattr(cam, "reuse_frames"):
+                cam.reuse_frames = True  # the loop keeps only the previous frame
         for tick in range(1, n_ticks):
             yield env.timeout(period)
             now = env.now
             if rt:
                 due = env.real_start + (now - env.env_start)
-                self.lateness.append(time.monotonic() - due)
+                late[self._n_late] = time.monotonic() - due
+                self._n_late += 1
             if self.stop is not None and self.stop.is_set():
                 raise KeyboardInterrupt
             if disconnect_at is not None and now >= disconnect_at:
@@ -358,6 +376,8 @@ class Tracker:
                 self.counts["episodes"] += 1
                 pending = None  # an action left without its reward at the boundary is dropped
                 episode_end = now + self._episode_length()
+                if rt:
+                    gc.collect()  # between episodes; the collector is off inside them
             if self.progress is not None and now >= next_progress:
                 self.progress(self._progress(now, duration))
                 next_progress = now + 0.5
@@ -388,6 +408,7 @@ class Tracker:
         duration = float(self.cfg.duration if duration is None else duration)
         status, reason = "complete", None
         writer: _Writer | None = None
+        gc_off = False
         load0 = os.getloadavg()
         try:
             if not self.ftrt:
@@ -407,7 +428,12 @@ class Tracker:
                 writer.empty_types["a"] = pa.string()
             proc = self.env.process(self._loop(self.env, duration, writer))
             if not self.ftrt:
+                # start-up objects are frozen out of the collector's reach, and the cyclic
+                # collector runs only between episodes (no pause of it lands on a tick)
                 gc.collect()
+                gc.freeze()
+                gc.disable()
+                gc_off = True
                 self.env.sync()
             self.env.run(until=proc)
         except VisionError as exc:
@@ -417,6 +443,9 @@ class Tracker:
         except KeyboardInterrupt:
             status, reason = "interrupted", "stopped before the end"
         finally:
+            if gc_off:
+                gc.enable()
+                gc.unfreeze()
             if self.servo is not None:
                 try:
                     self.servo.neutral()
@@ -449,7 +478,7 @@ class Tracker:
         rs = np.array([r for _, r in self.rewards])
         late_half = np.array([r for t, r in self.rewards if t >= duration / 2])
         n = max(self.counts["frames"] - 1, 1)
-        lat = np.array(self.lateness) * 1e3
+        lat = self.lateness[: self._n_late] * 1e3
         lateness = None
         if lat.size:
             lateness = {
