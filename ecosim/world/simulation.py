@@ -21,6 +21,7 @@ import pyarrow as pa
 
 from ecosim.scenario.schema import Scenario
 from ecosim.world.agents import Controllers
+from ecosim.world.batched_agents import BatchedControllers, batchable
 from ecosim.world.clock import EpisodeRecord
 from ecosim.world.world import COMPONENTS, World
 
@@ -32,6 +33,8 @@ class Simulation:
 
     Args:
         scenario: a validated :class:`~ecosim.scenario.schema.Scenario`.
+        batched: run a built-in method as one :mod:`learning.batched` population (the
+            default; identical results) instead of one controller object per swarm.
 
     Raises:
         learning.UnknownMethodError, learning.ParameterError: the controller section
@@ -43,10 +46,16 @@ class Simulation:
         controllers: the learners, one per swarm.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, *, batched: bool = True) -> None:
         self.scenario = scenario
         self.world = World(scenario)
-        self.controllers = Controllers(scenario.controller, self.world.seed_sequence("swarms"))
+        seeds = self.world.seed_sequence("swarms")
+        # the built-in methods run as one population (same results, one call per step);
+        # a user's controller, or batched=False, runs one object per swarm
+        if batched and batchable(scenario.controller):
+            self.controllers = BatchedControllers(scenario.controller, seeds)
+        else:
+            self.controllers = Controllers(scenario.controller, seeds)
 
     def __getattr__(self, name: str) -> Any:
         if name == "world":  # not built yet

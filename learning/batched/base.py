@@ -36,7 +36,9 @@ from learning.errors import ParameterError
 from learning.ethogram import Ethogram, _label_array
 from learning.roughsets import ethogram_coverage
 
-__all__ = ["P_AT", "Population", "SlotUniforms", "make_population", "population_names"]
+__all__ = [
+    "P_AT", "Population", "SlotUniforms", "SlotView", "make_population", "population_names",
+]
 
 _REGISTRY: dict[str, type[Population]] = {}
 
@@ -317,6 +319,27 @@ class Population:
             a = self.know[f]
             a[dst] = a[src]
 
+    def view(self, slot: int) -> SlotView:
+        """What ``slot`` knows, read and written by labels: ``view.p[(s, a)]``, ``view.V[s]``."""
+        return SlotView(self, slot)
+
+    def _key(self, spec: tuple, key: Any) -> tuple:
+        if spec == ("S", "K"):
+            s, a = key
+            si = int(self.encode([s])[0])
+            acts = self.action_sets.get(s)
+            if si >= self.S or a not in acts:
+                raise KeyError(key)
+            return si, acts.index(a)
+        if spec == ("S",):
+            si = int(self.encode([key])[0])
+            if si >= self.S:
+                raise KeyError(key)
+            return (si,)
+        if spec == ("A",):
+            return (self._aidx[key],)
+        raise KeyError(key)
+
     # -- labels --------------------------------------------------------------------------
     def encode(self, states: Sequence[Hashable] | np.ndarray) -> np.ndarray:
         """State indices of state labels (states outside the action sets -> ``S``)."""
@@ -510,3 +533,40 @@ class Population:
         labels = res.actions.tolist()
         idx = [self._aidx.get(a, self._aidx_str.get(str(a))) for a in labels]
         return res, dict(zip(idx, res.per_action.tolist(), strict=True)), idx
+
+
+class SlotView:
+    """One slot's knowledge by labels (for inspection and tests): ``view.p[(s, a)]``."""
+
+    __slots__ = ("_pop", "_slot")
+
+    def __init__(self, pop: Population, slot: int) -> None:
+        self._pop, self._slot = pop, slot
+
+    def __getattr__(self, name: str) -> Any:
+        pop = self._pop
+        if name not in pop.fields:
+            raise AttributeError(name)
+        spec = pop.fields[name][0]
+        if spec == ():
+            return pop.know[name][self._slot].item()
+        return _TableView(pop, name, spec, self._slot)
+
+
+class _TableView:
+    __slots__ = ("_name", "_pop", "_slot", "_spec")
+
+    def __init__(self, pop: Population, name: str, spec: tuple, slot: int) -> None:
+        self._pop, self._name, self._spec, self._slot = pop, name, spec, slot
+
+    def __getitem__(self, key: Any) -> Any:
+        return self._pop.know[self._name][(self._slot, *self._pop._key(self._spec, key))].item()
+
+    def __setitem__(self, key: Any, value: Any) -> None:
+        self._pop.know[self._name][(self._slot, *self._pop._key(self._spec, key))] = value
+
+    def get(self, key: Any, default: Any = None) -> Any:
+        try:
+            return self[key]
+        except KeyError:
+            return default

@@ -1,0 +1,168 @@
+"""Our own learners on the decision boundary, batched: one population for all swarms.
+
+:class:`BatchedControllers` is :class:`~ecosim.world.agents.Controllers` with the
+per-swarm controller objects replaced by one :class:`learning.batched.Population` of
+the scenario's method (a slot per swarm): a decision step is one ``act`` for every
+deciding swarm, the transitions delivered between two batches one ``observe``, an
+episode's end one ``end`` that expands every swarm's ethogram rows at once.  Rare events
+(formation, join, leave, end) touch one slot each.  The results are those of the
+per-object path exactly: each slot draws from the stream its controller would have had
+(spawned from the ``swarms`` seed sequence in the order swarms form), and the golden
+test and ``tests/ecosim/test_batched_world.py`` hold both paths to the same ethograms.
+
+Controllers a user brings, and a replaced ``make_controller``, keep the per-object path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+
+from ecosim.scenario.schema import ControllerSpec
+from ecosim.world import tables as T
+from ecosim.world.agents import Controllers
+from ecosim.world.boundary import Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition
+from ecosim.world.clock import EpisodeRecord
+from learning.batched import make_population, population_names
+from learning.ethogram import Ethogram
+
+__all__ = ["BatchedControllers", "batchable"]
+
+_ACTION_SETS = {s: tuple(a) for s, a in T.ACTION_SETS.items()}
+
+
+def batchable(cfg: ControllerSpec) -> bool:
+    """Whether the scenario's method has a batched population."""
+    return cfg.method in population_names()
+
+
+class BatchedControllers(Controllers):
+    """The scenario's learning method as one population, a slot per swarm.
+
+    Attributes:
+        population: the :class:`learning.batched.Population`.
+        slots: swarm id -> slot, for the swarms that exist (in the order they formed).
+        controllers: swarm id -> a :class:`learning.batched.SlotView` of its knowledge
+            (``view.p[(s, a)]``), or the per-object controllers once ``make_controller``
+            has been replaced.
+    """
+
+    def __init__(self, cfg: ControllerSpec, seeds: np.random.SeedSequence) -> None:
+        super().__init__(cfg, seeds)
+        self._per_object = self._make  # the per-object factory, until replaced
+        self.population = make_population(
+            cfg.method, _ACTION_SETS, decide_by_reward=cfg.decide_by_reward, **cfg.params
+        )
+        self.slots: dict[int, int] = {}
+        self._slot_of = np.full(64, -1, np.int64)  # swarm id -> slot (vectorised lookup)
+
+    @property
+    def _batched(self) -> bool:
+        return self.make_controller == self._per_object
+
+    @property
+    def controllers(self) -> dict[int, Any]:
+        if not self._batched:
+            return self._objects
+        return {sid: self.population.view(sl) for sid, sl in self.slots.items()}
+
+    @controllers.setter
+    def controllers(self, value: dict[int, Any]) -> None:
+        self._objects = value
+
+    def act(self, batch: Batch) -> np.ndarray:
+        """One Table 5 action per deciding swarm of ``batch``: one population call."""
+        if not self._batched:
+            return super().act(batch)
+        pop = self.population
+        s = pop.encode(batch.s)
+        k = pop.act(self._slot_of[batch.swarms], s)
+        return pop.labels(s, k)
+
+    def deliver(
+        self, events: Iterable[Event], on_episode: Callable[[EpisodeRecord], Any] | None = None
+    ) -> list[EpisodeRecord]:
+        """Replay ``events`` in order: runs of transitions are observed in one call."""
+        if not self._batched:
+            return super().deliver(events, on_episode)
+        done: list[EpisodeRecord] = []
+        pop, carried, run = self.population, self._carried, []
+        for ev in events:
+            kind = type(ev)
+            if kind is Transition:
+                run.append(ev)
+                continue
+            if run:  # every step closed before this event is learned from first
+                self._observe(run)
+                run = []
+            if kind is Formed:
+                stream = self.seeds.spawn(1)[0]
+                sl = pop.alloc(np.random.Generator(np.random.PCG64(stream)), agent=ev.swarm,
+                               episode=self.episode)
+                knowledge = carried.get(ev.leader)
+                if knowledge is not None:
+                    pop.load_knowledge(sl, knowledge)
+                self._bind(ev.swarm, sl)
+                for u in ev.members:
+                    carried.pop(u, None)
+            elif kind is Joined:
+                if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
+                    pop.load_knowledge(self.slots[ev.swarm], carried[ev.leader])
+                for u in ev.newcomers:
+                    carried.pop(u, None)
+            elif kind is Left:
+                if ev.leavers:
+                    snapshot = pop.knowledge(self.slots[ev.swarm])
+                    for u in ev.leavers:
+                        carried[u] = snapshot
+            elif kind is Ended:
+                sl = self.slots.pop(ev.swarm)
+                self._slot_of[ev.swarm] = -1
+                self._ended.append(pop.end([sl]))
+                if ev.absorbed_by is None and ev.members:
+                    snapshot = pop.knowledge(sl)
+                    for u in ev.members:
+                        carried[u] = snapshot
+                pop.release(sl)
+            elif kind is EpisodeEnded:
+                parts = [*self._ended, pop.end(list(self.slots.values()))]
+                self._ended = []
+                rec = EpisodeRecord(
+                    ev.index, ev.start, ev.end, Ethogram.concat(parts), ev.mean_reward,
+                    ev.decisions,
+                )
+                self.episode = ev.index + 1
+                done.append(rec)
+                if on_episode is not None:
+                    on_episode(rec)
+        if run:
+            self._observe(run)
+        return done
+
+    def _bind(self, sid: int, sl: int) -> None:
+        self.slots[sid] = sl
+        if sid >= len(self._slot_of):
+            grown = np.full(max(2 * len(self._slot_of), sid + 1), -1, np.int64)
+            grown[: len(self._slot_of)] = self._slot_of
+            self._slot_of = grown
+        self._slot_of[sid] = sl
+
+    def _observe(self, run: list[Transition]) -> None:
+        n = len(run)
+        pop = self.population
+        sw = np.fromiter((e.swarm for e in run), np.int64, n)
+        pop.observe(
+            self._slot_of[sw],
+            np.fromiter((e.r for e in run), float, n),
+            pop.encode(np.fromiter((e.s_next for e in run), np.int64, n)),
+            pc=np.fromiter((e.pc for e in run), np.int64, n),
+            t=np.fromiter((e.t for e in run), float, n),
+            extra={
+                "swarm": sw,
+                "leader": np.fromiter((e.extra["leader"] for e in run), np.int64, n),
+                "size": np.fromiter((e.extra["size"] for e in run), np.int64, n),
+                "charge": np.fromiter((e.extra["charge"] for e in run), float, n),
+            },
+        )
