@@ -1,21 +1,31 @@
 """Speed of the ecosystem simulation, against baselines measured in the same run.
 
-Figures (issue 2): a 1,000-bot version of storm.yaml at >= 20 simulated s per wall s on
-one core, a 10,000-bot version at >= 1, and doubling the bots costing <= ~2.2x the wall
-time.  "A version of storm.yaml with N bots" keeps storm.yaml's density: its 1 km x 1 km
-world (two lines, four foxes, 40 bots) is tiled N/40 times, so hazards, towers and
-adversaries grow with the population and each bot sees the same neighbourhood.  The
-as-shipped world with its bot count raised to 1,000 is measured too (25x the density).
+Figures (issues 2 and 15): storm.yaml tiled to 1,000 bots at >= 100 simulated s per wall
+s, 10,000 bots at >= 15, 100,000 bots for 60 simulated s at >= 1 with peak RSS <= 4 GB;
+bot-steps per CPU second >= 0.8 of the vectorised anchor below; doubling the bots
+(1k -> 2k -> 4k -> 8k) costing <= 2.05x each step; peak RSS of a 10,000-bot ``ecosim
+run`` <= 400 MB in all (simulation and writer process).  "storm.yaml with N bots" keeps
+storm.yaml's density: its 1 km x 1 km world (two lines, foxes, 40 bots) is tiled N/40
+times, so hazards, towers and adversaries grow with the population.
 
-Baselines, same machine, same run:
-  * bare SimPy: timeout events per second (one process yielding timeouts);
-  * Mesa-style per-agent neighbour search: each agent scans every agent for neighbours
-    within sensor range in Python, then moves (agent-steps per second, 1,000 agents).
+Baselines, same machine, same bench run:
+  * the vectorised anchor: a plain SimPy process that each 0.2 s moves every bot
+    (vectorised random walk) and makes the batched cKDTree queries a swarm world needs
+    (all pairs within sensor range, nearest other bot) over the same area and density;
+    bot-steps per CPU second;
+  * Mesa-style per-agent code: each agent scans every agent for neighbours within sensor
+    range in Python, then moves (agent-steps per CPU second, 1,000 agents);
+  * bare SimPy: timeout events per second.
 
-Usage:  python bench/bench_ecosim.py [--repeat 3] [--quick] [--method irc]
-The machine may be shared: each figure is the best of ``--repeat`` runs, and the CPU
-time of the process is printed beside the wall time (on a loaded machine the wall
-figure understates the single-core speed; the load average is printed first).
+Every measurement runs in a fresh interpreter (so peak RSS is its own and one size does
+not warm the allocator for the next), sizes interleaved over ``--repeat`` rounds; the
+figure is the best round.  CPU time (``time.process_time``) is the clock: the machine
+may be shared, the load average is printed.
+
+Usage:  python bench/bench_ecosim.py [--repeat 2] [--seconds 20] [--quick]
+                                     [--big] [--rss] [--method irc]
+  --big   also 100,000 bots for 60 simulated s (minutes)
+  --rss   also the peak RSS of a 10,000-bot ``ecosim run`` with its writer process
 """
 
 from __future__ import annotations
@@ -108,98 +118,170 @@ class _Agent:
 
 
 def mesa_style(n_agents: int = 1000, steps: int = 5, r: float = 30.0) -> float:
-    """Per-agent neighbour scan in Python (the Mesa-style model): agent-steps per second."""
+    """Per-agent neighbour scan in Python (the Mesa-style model): agent-steps per CPU second."""
     rng = np.random.default_rng(0)
     agents = [_Agent(rng) for _ in range(n_agents)]
     r2 = r * r
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(steps):
         for a in agents:
             ax, ay = a.x, a.y
             a.neigh = sum(1 for b in agents if (b.x - ax) ** 2 + (b.y - ay) ** 2 <= r2) - 1
             a.x = min(1000.0, max(0.0, ax + rng.normal()))
             a.y = min(1000.0, max(0.0, ay + rng.normal()))
-    return n_agents * steps / (time.perf_counter() - t0)
+    return n_agents * steps / (time.process_time() - t0)
+
+
+def anchor(n_bots: int, seconds: float, side: float, dt: float = 0.2, r: float = 30.0) -> float:
+    """The vectorised anchor: bot-steps per CPU second (see the module's docstring)."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(0, side, n_bots), rng.uniform(0, side, n_bots)
+    heading = rng.uniform(0, 2 * np.pi, n_bots)
+    env = simpy.Environment()
+    sink = [0]
+
+    def tick():
+        nonlocal x, y
+        while True:
+            heading[:] += rng.normal(0.0, 0.4, n_bots)
+            x = np.clip(x + np.cos(heading) * 1.5 * dt, 0, side)
+            y = np.clip(y + np.sin(heading) * 1.5 * dt, 0, side)
+            pts = np.column_stack([x, y])
+            tree = cKDTree(pts)
+            pairs = tree.query_pairs(r, output_type="ndarray")
+            d, j = tree.query(pts, k=2, distance_upper_bound=r)
+            sink[0] += len(pairs) + int(np.isfinite(d[:, 1]).sum())
+            yield env.timeout(dt)
+
+    env.process(tick())
+    c0 = time.process_time()
+    env.run(until=seconds)
+    return n_bots * round(seconds / dt) / (time.process_time() - c0)
+
+
+def _child(kind: str, n: int, seconds: float, method: str | None) -> dict:
+    """One measurement in this (fresh) process; returns a JSON-able dict."""
+    import resource
+
+    base = load(ROOT / "scenarios" / "storm.yaml")
+    if method:
+        base.controller.method = method
+        base.controller.params = {}
+    sc = tiled(base, n)
+    out: dict = {"kind": kind, "n": n, "seconds": seconds}
+    if kind == "anchor":
+        out["bot_steps_per_cpu_s"] = anchor(n, seconds, sc.world.width * 1.0,
+                                            float(base.decision_step),
+                                            float(base.bots.sensor_range))
+    elif kind == "mesa":
+        c0 = time.process_time()
+        rate = mesa_style(n, steps=3, r=float(base.bots.sensor_range))
+        out["agent_steps_per_s"] = rate
+        out["cpu"] = time.process_time() - c0
+    elif kind == "ecosim":
+        w, st, cpu = run_sim(sc, seconds)
+        out.update(wall=w, cpu=cpu, decisions=st["decisions"], swarms=st["swarms_formed"],
+                   bot_steps_per_cpu_s=n * round(seconds / float(base.decision_step)) / cpu)
+    elif kind == "run":  # ecosim run as the CLI does it: files, writer process
+        import tempfile
+
+        from ecosim.run import Run
+
+        sc.duration = seconds
+        with tempfile.TemporaryDirectory() as d:
+            c0, t0 = time.process_time(), time.perf_counter()
+            res = Run(sc, out=d).execute()
+            out.update(status=res.status, wall=time.perf_counter() - t0,
+                       cpu=time.process_time() - c0)
+        out["writer_rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def spawn(kind: str, n: int, seconds: float, method: str | None) -> dict:
+    """Run :func:`_child` in a fresh interpreter."""
+    import json
+    import subprocess
+
+    cmd = [sys.executable, __file__, "--child", kind, str(n), str(seconds)]
+    if method:
+        cmd += ["--method", method]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode:
+        raise RuntimeError(f"{kind} {n}: {res.stderr[-2000:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
+    import json
+
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="shorter runs, no 10,000-bot run")
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated s per run")
+    ap.add_argument("--quick", action="store_true", help="10 s runs, 1k-4k and 10k only")
+    ap.add_argument("--big", action="store_true", help="also 100,000 bots for 60 s")
+    ap.add_argument("--rss", action="store_true", help="also a 10,000-bot ecosim run's RSS")
     ap.add_argument("--method", default=None, help="controller method (default: storm.yaml's)")
+    ap.add_argument("--child", nargs=3, metavar=("KIND", "N", "SECONDS"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        kind, n, sec = args.child
+        print(json.dumps(_child(kind, int(n), float(sec), args.method)))
+        return
+    secs = 10.0 if args.quick else args.seconds
+    sizes = [1000, 2000, 4000] + ([] if args.quick else [8000]) + [10000]
     base = load(ROOT / "scenarios" / "storm.yaml")
-    if args.method:
-        base.controller.method = args.method
-        base.controller.params = {}
-    dt = base.decision_step
+    method = args.method or base.controller.method
     print(
         f"# ecosim speed   load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
-        f"method {base.controller.method}; best of {args.repeat}"
+        f"method {method}; {secs:g} simulated s per run; best of {args.repeat} (CPU time)"
     )
     ev = max(bare_simpy() for _ in range(args.repeat))
-    mesa = max(mesa_style() for _ in range(args.repeat))
     print(f"baseline bare SimPy           {ev / 1e6:8.3f} M timeout events/s")
-    print(f"baseline Mesa-style scan      {mesa / 1e3:8.1f} k agent-steps/s (1,000 agents)")
-    dur1 = 10.0 if args.quick else 30.0
-    sizes = [1000, 2000] + ([] if args.quick else [10000])
-    scen = {n: tiled(base, n) for n in sizes}
-    runs: dict[int, list] = {n: [] for n in sizes}
-    # interleaved repeats (1000, 2000, 10000, 1000, ...), so a burst of load elsewhere on
-    # the machine does not fall on one size only; the 10,000-bot run is made once
-    for r in range(args.repeat):
+    eco: dict[int, list] = {n: [] for n in sizes}
+    anc: dict[int, list] = {n: [] for n in (1000, 10000)}
+    mesa = []
+    for _ in range(args.repeat):  # interleaved, so load bursts spread over all of them
+        mesa.append(spawn("mesa", 1000, 0, args.method)["agent_steps_per_s"])
         for n in sizes:
-            if n < 10000 or r == 0:
-                runs[n].append(run_sim(scen[n], dur1))
-    rates = {}
-    cpu_rates = {}
+            eco[n].append(spawn("ecosim", n, secs, args.method))
+            if n in anc:
+                anc[n].append(spawn("anchor", n, secs, args.method)["bot_steps_per_cpu_s"])
+    mesa_rate = max(mesa)
+    print(f"baseline Mesa-style scan      {mesa_rate / 1e3:8.1f} k agent-steps/CPU s (1,000 agents)")
+    best = {n: min(v, key=lambda r: r["cpu"]) for n, v in eco.items()}
     for n in sizes:
-        dur = dur1
-        w, st, cpu = min(runs[n], key=lambda x: x[0])
-        cpu_rates[n] = min(x[2] for x in runs[n]) / dur
-        rate = dur / w
-        steps = n * dur / dt / w
-        rates[n] = w / dur
-        print(
-            f"storm x{n:>6} bots (tiled)    {rate:8.1f} sim s / wall s ({dur / cpu:6.1f}/CPU s)  "
-            f"{steps / 1e3:8.1f} k bot-steps/s  ({steps / mesa:6.1f}x Mesa-style)   "
-            f"decisions {st['decisions']}, swarms formed {st['swarms_formed']}"
+        b = best[n]
+        line = (
+            f"storm x{n:>6} bots (tiled)  {secs / b['cpu']:7.1f} sim s/CPU s "
+            f"(wall {secs / min(r['wall'] for r in eco[n]):6.1f})  "
+            f"{b['bot_steps_per_cpu_s'] / 1e3:8.1f} k bot-steps/CPU s  peak RSS {b['rss_mb']:6.0f} MB"
         )
-    sc = base.model_copy(deep=True)
-    sc.bots.count = 1000
-    (w, st, _cpu), _ = best(lambda: run_sim(sc, dur1), args.repeat)
-    print(
-        f"storm, as-shipped world, 1000 bots {dur1 / w:8.1f} sim s / wall s "
-        f"(decisions {st['decisions']}, swarms formed {st['swarms_formed']})"
-    )
-    print(
-        f"doubling 1000 -> 2000 bots costs {rates[2000] / rates[1000]:.2f}x wall time per sim s "
-        f"({cpu_rates[2000] / cpu_rates[1000]:.2f}x CPU time)"
-    )
-    if 10000 in rates:
-        print(
-            f"10x: 1000 -> 10000 bots costs {rates[10000] / rates[1000]:.2f}x wall time "
-            f"({cpu_rates[10000] / cpu_rates[1000]:.2f}x CPU time)"
-        )
-    targets = {
-        "1,000 bots >= 20 sim s/wall s": 1 / rates[1000] >= 20,
-        "doubling <= 2.2x": rates[2000] / rates[1000] <= 2.2,
-    }
-    if 10000 in rates:
-        targets["10,000 bots >= 1 sim s/wall s"] = 1 / rates[10000] >= 1
-    for k, ok in targets.items():
-        print(f"  {'PASS' if ok else 'MISS'}  {k}")
-    # On a shared machine everything slows down together; bare SimPy measured in the same
-    # run says by how much (issue reference for these machines: 0.3-0.6 M events/s).
-    scale = REFERENCE_SIMPY / ev
-    print(
-        f"bare SimPy ran at {ev / 1e6:.3f} M events/s against {REFERENCE_SIMPY / 1e6:.2f} M "
-        f"(the reference's midpoint): scaled to it, 1,000 bots {scale / rates[1000]:.1f} and "
-        + (f"10,000 bots {scale / rates[10000]:.2f} " if 10000 in rates else "")
-        + "sim s / wall s (an estimate, not a measurement)"
-    )
+        if n in anc:
+            a = max(anc[n])
+            line += f"  | anchor {a / 1e3:8.1f} k  ratio {b['bot_steps_per_cpu_s'] / a:.2f}"
+        if n == 1000:
+            line += f"  | {b['bot_steps_per_cpu_s'] / mesa_rate:.1f}x Mesa-style"
+        print(line)
+    prev = None
+    for n in sizes:
+        if prev is not None and n == 2 * prev:
+            print(f"doubling {prev} -> {n} bots costs {best[n]['cpu'] / best[prev]['cpu']:.2f}x CPU time")
+        prev = n
+    if args.rss:
+        r = spawn("run", 10000, secs, args.method)
+        print(f"ecosim run, 10,000 bots, {secs:g} s: {r['status']}; peak RSS simulation "
+              f"{r['rss_mb']:.0f} MB + writer {r['writer_rss_mb']:.0f} MB = "
+              f"{r['rss_mb'] + r['writer_rss_mb']:.0f} MB")
+    if args.big:
+        r = spawn("ecosim", 100_000, 60.0, args.method)
+        print(f"storm x100000 bots, 60 s: {60 / r['cpu']:.2f} sim s/CPU s "
+              f"(wall {60 / r['wall']:.2f}); peak RSS {r['rss_mb']:.0f} MB")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,9 @@ Figures (issue 5):
 Baselines, same machine, same run:
   * serial: the same 8 tasks through the same task function (``execute_task``: task
     folder, run, manifest), one after the other in this process;
+  * plain Dask: the same 8 tasks as ``client.map(execute_task, ...)`` + ``gather`` on the
+    same warm 2-worker cluster, no engine (issue 15: the engine's sweep should reach
+    >= 0.95 of plain Dask's speed-up; the ratio printed is plain Dask time / engine time);
   * for the overhead: the same many trivial tasks run serially in this process.
 
 The runs are the ``problem`` kind (a learning method on ``mdp18x8``, real ethogram files
@@ -61,6 +64,19 @@ def serial(plan, out: Path) -> float:
     return time.perf_counter() - t0
 
 
+def plain_dask(address: str, plan, out: Path) -> float:
+    """The same runs as a plain ``client.map`` of the task function: wall seconds."""
+    from distributed import Client
+
+    specs = [spec.to_dict() for spec in plan.runs]
+    dirs = [str(out / "runs" / spec.run_id) for spec in plan.runs]
+    with Client(address) as client:
+        t0 = time.perf_counter()
+        futures = client.map(execute_task, specs, dirs, pure=False)
+        client.gather(futures)
+        return time.perf_counter() - t0
+
+
 def calibrate(seconds: float) -> int:
     """Episodes of mdp18x8 that take about ``seconds`` for one run here (after a warm-up,
     so that imports do not count as work)."""
@@ -95,9 +111,16 @@ def main() -> None:
                 # Warm the workers (imports, first ethogram write) as a running cluster is.
                 run_sweep(cpu_plan(5, 2), tmp / f"warm-up{r}", scheduler=c.scheduler_address,
                           progress=False)
-                t0 = time.perf_counter()
-                run_sweep(plan, tmp / f"warm{r}", scheduler=c.scheduler_address, progress=False)
-                best["warm"] = min(best["warm"], time.perf_counter() - t0)
+                # engine and plain Dask alternate which goes first, round by round
+                for which in (("engine", "dask") if r % 2 == 0 else ("dask", "engine")):
+                    if which == "dask":
+                        best["dask"] = min(best.get("dask", 1e9),
+                                           plain_dask(c.scheduler_address, plan, tmp / f"dask{r}"))
+                        continue
+                    t0 = time.perf_counter()
+                    run_sweep(plan, tmp / f"warm{r}", scheduler=c.scheduler_address,
+                              progress=False)
+                    best["warm"] = min(best["warm"], time.perf_counter() - t0)
             t0 = time.perf_counter()
             run_sweep(plan, tmp / f"cold{r}", workers=2, progress=False)
             best["cold"] = min(best["cold"], time.perf_counter() - t0)
@@ -116,6 +139,9 @@ def main() -> None:
     print(f"  serial in-process           {best['serial']:7.2f} s")
     print(f"  2 workers, cluster up, warm {best['warm']:7.2f} s   ratio {best['warm'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['warm']:.2f}x; target ratio <= 0.56)")
+    print(f"  plain Dask map, same cluster {best['dask']:7.2f} s   (speed-up "
+          f"{best['serial'] / best['dask']:.2f}x); engine / plain Dask speed-up ratio "
+          f"{best['dask'] / best['warm']:.3f}  (target >= 0.95)")
     print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio {best['cold'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['cold']:.2f}x; includes starting the cluster)")
     per = (best["tiny_1w"] - best["tiny_serial"]) / args.tiny
