@@ -189,15 +189,56 @@ def _child(kind: str, n: int, seconds: float, method: str | None) -> dict:
 
         from ecosim.run import Run
 
+        import threading
+
         sc.duration = seconds
+        peak = {"pss": 0.0, "rss": 0.0}
+        done = threading.Event()
+
+        def sample():  # PSS of this process + its children (the writer): shared pages once
+            while not done.wait(0.1):
+                pids = [os.getpid()] + _children(os.getpid())
+                pss = sum(_smaps(p, "Pss") for p in pids)
+                rss = sum(_smaps(p, "Rss") for p in pids)
+                peak["pss"], peak["rss"] = max(peak["pss"], pss), max(peak["rss"], rss)
+
+        th = threading.Thread(target=sample, daemon=True)
+        th.start()
         with tempfile.TemporaryDirectory() as d:
             c0, t0 = time.process_time(), time.perf_counter()
             res = Run(sc, out=d).execute()
             out.update(status=res.status, wall=time.perf_counter() - t0,
                        cpu=time.process_time() - c0)
+        done.set()
+        th.join()
         out["writer_rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        out["peak_pss_total_mb"] = peak["pss"] / 1024
+        out["peak_rss_total_mb"] = peak["rss"] / 1024
     out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as fh:
+                out += [int(c) for c in fh.read().split()]
+    except OSError:
+        pass
+    return out
+
+
+def _smaps(pid: int, field: str) -> float:
+    """kB of ``field`` (Pss, Rss) in /proc/PID/smaps_rollup (0 if the process is gone)."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as fh:
+            for line in fh:
+                if line.startswith(field + ":"):
+                    return float(line.split()[1])
+    except OSError:
+        pass
+    return 0.0
 
 
 def spawn(kind: str, n: int, seconds: float, method: str | None) -> dict:
@@ -275,8 +316,9 @@ def main() -> None:
     if args.rss:
         r = spawn("run", 10000, secs, args.method)
         print(f"ecosim run, 10,000 bots, {secs:g} s: {r['status']}; peak RSS simulation "
-              f"{r['rss_mb']:.0f} MB + writer {r['writer_rss_mb']:.0f} MB = "
-              f"{r['rss_mb'] + r['writer_rss_mb']:.0f} MB")
+              f"{r['rss_mb']:.0f} MB, writer {r['writer_rss_mb']:.0f} MB (each counts the pages "
+              f"they share after the fork); sampled peak of both together: PSS "
+              f"{r['peak_pss_total_mb']:.0f} MB (shared pages once), RSS {r['peak_rss_total_mb']:.0f} MB")
     if args.big:
         r = spawn("ecosim", 100_000, 60.0, args.method)
         print(f"storm x100000 bots, 60 s: {60 / r['cpu']:.2f} sim s/CPU s "
