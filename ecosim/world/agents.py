@@ -9,7 +9,8 @@ drives :func:`ecosim.env.parallel_env` with one) uses it the same way::
     for record in ctls.deliver(batch.events): ...      # observe, form, end episodes
     actions = ctls.act(batch)                          # one act per deciding swarm
 
-It replays the world's events in order: a Transition is ``observe``, Formed makes a
+It replays the world's events in order: a Transition (or each row of a Transitions) is
+``observe``, Formed makes a
 controller (its stream spawned in turn from the ``swarms`` seed sequence) that starts
 from the knowledge the leader carries, Joined takes on what a newcomer leader brings,
 Left and Ended hand copies of the swarm's knowledge to the bots that go, EpisodeEnded
@@ -26,7 +27,9 @@ import numpy as np
 import learning
 from ecosim.scenario.schema import ControllerSpec
 from ecosim.world import tables as T
-from ecosim.world.boundary import Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition
+from ecosim.world.boundary import (
+    Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
+)
 from ecosim.world.clock import EpisodeRecord
 from learning.ethogram import Ethogram
 
@@ -98,7 +101,11 @@ class Controllers:
         ctl, carried = self.controllers, self._carried
         for ev in events:
             kind = type(ev)
-            if kind is Transition:
+            if kind is Transitions:
+                for tr in ev.rows():
+                    ctl[tr.swarm].observe(tr.s, tr.a, tr.r, tr.s_next, pc=tr.pc, t=tr.t,
+                                          extra=tr.extra)
+            elif kind is Transition:
                 ctl[ev.swarm].observe(ev.s, ev.a, ev.r, ev.s_next, pc=ev.pc, t=ev.t, extra=ev.extra)
             elif kind is Formed:
                 ctl[ev.swarm] = self.make_controller(ev.swarm, carried.get(ev.leader))

@@ -3,7 +3,8 @@
 :class:`BatchedControllers` is :class:`~ecosim.world.agents.Controllers` with the
 per-swarm controller objects replaced by one :class:`learning.batched.Population` of
 the scenario's method (a slot per swarm): a decision step is one ``act`` for every
-deciding swarm, the transitions delivered between two batches one ``observe``, an
+deciding swarm, each ``Transitions`` event (the steps the world closed together) one
+``observe``, an
 episode's end one ``end`` that expands every swarm's ethogram rows at once.  Rare events
 (formation, join, leave, end) touch one slot each.  The results are those of the
 per-object path exactly: each slot draws from the stream its controller would have had
@@ -23,7 +24,9 @@ import numpy as np
 from ecosim.scenario.schema import ControllerSpec
 from ecosim.world import tables as T
 from ecosim.world.agents import Controllers
-from ecosim.world.boundary import Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition
+from ecosim.world.boundary import (
+    Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
+)
 from ecosim.world.clock import EpisodeRecord
 from learning.batched import make_population, population_names
 from learning.ethogram import Ethogram
@@ -97,7 +100,9 @@ class BatchedControllers(Controllers):
             if run:  # every step closed before this event is learned from first
                 self._observe(run)
                 run = []
-            if kind is Formed:
+            if kind is Transitions:
+                self._observe_arrays(ev)
+            elif kind is Formed:
                 stream = self.seeds.spawn(1)[0]
                 sl = pop.alloc(np.random.Generator(np.random.PCG64(stream)), agent=ev.swarm,
                                episode=self.episode)
@@ -148,6 +153,13 @@ class BatchedControllers(Controllers):
             grown[: len(self._slot_of)] = self._slot_of
             self._slot_of = grown
         self._slot_of[sid] = sl
+
+    def _observe_arrays(self, tr: Transitions) -> None:
+        pop = self.population
+        pop.observe(
+            self._slot_of[tr.swarm], tr.r, pop.encode(tr.s_next), pc=tr.pc, t=tr.t,
+            extra={"swarm": tr.swarm, "leader": tr.leader, "size": tr.size, "charge": tr.charge},
+        )
 
     def _observe(self, run: list[Transition]) -> None:
         n = len(run)

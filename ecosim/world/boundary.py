@@ -31,10 +31,12 @@ __all__ = [
     "Event",
     "Formed",
     "IllegalActionError",
+    "InFlight",
     "Joined",
     "Left",
     "Step",
     "Transition",
+    "Transitions",
 ]
 
 #: Table 7 as masks: ``ACTION_MASKS[s, k - 1]`` is 1 when action ``k`` is in A(s).
@@ -79,6 +81,34 @@ class Transition(NamedTuple):
     pc: int
     t: float
     extra: dict[str, Any]
+
+
+class Transitions(NamedTuple):
+    """Steps complete for several swarms at once, as arrays (one row per swarm, in the
+    order the world closed them); :meth:`rows` gives them as :class:`Transition` s."""
+
+    swarm: np.ndarray
+    s: np.ndarray
+    a: np.ndarray
+    r: np.ndarray
+    s_next: np.ndarray
+    pc: np.ndarray
+    t: np.ndarray
+    leader: np.ndarray
+    size: np.ndarray
+    charge: np.ndarray
+
+    def __len__(self) -> int:  # type: ignore[override]
+        return len(self.swarm)
+
+    def rows(self):
+        """Each row as a :class:`Transition` (Python scalars, ``extra`` as the ethogram's)."""
+        cols = zip(self.swarm.tolist(), self.s.tolist(), self.a.tolist(), self.r.tolist(),
+                   self.s_next.tolist(), self.pc.tolist(), self.t.tolist(),
+                   self.leader.tolist(), self.size.tolist(), self.charge.tolist())
+        for sw, s, a, r, s2, pc, t, leader, size, charge in cols:
+            yield Transition(sw, s, a, r, s2, pc, t,
+                             {"swarm": sw, "leader": leader, "size": size, "charge": charge})
 
 
 class Formed(NamedTuple):
@@ -129,7 +159,7 @@ class EpisodeEnded(NamedTuple):
     decisions: int
 
 
-Event = Transition | Formed | Joined | Left | Ended | EpisodeEnded
+Event = Transition | Transitions | Formed | Joined | Left | Ended | EpisodeEnded
 
 
 @dataclasses.dataclass(slots=True)
@@ -178,3 +208,49 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
             f"swarm_{int(batch.swarms[i])}: action {int(actions[i])} is not available in state"
             f" {s}; A({s}) = {list(T.ACTION_SETS[s])} (Table 7)"
         )
+
+
+class InFlight:
+    """The decision step in flight of every swarm, as arrays indexed by swarm id
+    (``has[sid]``: swarm ``sid`` has a step awaiting its next state)."""
+
+    _FIELDS = (("s", np.int64), ("a", np.int64), ("r", float), ("pc", np.int64),
+               ("t", float), ("leader", np.int64), ("size", np.int64), ("charge", float))
+
+    def __init__(self) -> None:
+        self.has = np.zeros(0, bool)
+        for name, dt in self._FIELDS:
+            setattr(self, name, np.zeros(0, dt))
+
+    def fit(self, n: int) -> None:
+        """Room for swarm ids below ``n``."""
+        if n <= len(self.has):
+            return
+        cap = max(n, 2 * len(self.has), 64)
+        grow = cap - len(self.has)
+        self.has = np.concatenate([self.has, np.zeros(grow, bool)])
+        for name, dt in self._FIELDS:
+            setattr(self, name, np.concatenate([getattr(self, name), np.zeros(grow, dt)]))
+
+    def open(self, ids, s, a, pc, t, leader, size, charge) -> None:
+        """Steps start for swarms ``ids`` (reward 0 until the energy is spent)."""
+        self.fit(int(ids.max()) + 1)
+        self.has[ids] = True
+        self.s[ids], self.a[ids], self.r[ids], self.pc[ids] = s, a, 0.0, pc
+        self.t[ids], self.leader[ids], self.size[ids], self.charge[ids] = t, leader, size, charge
+
+    def step(self, sid: int) -> Step | None:
+        """Swarm ``sid``'s step in flight as a :class:`Step` (a copy), or None."""
+        if sid >= len(self.has) or not self.has[sid]:
+            return None
+        return Step(int(self.s[sid]), int(self.a[sid]), float(self.r[sid]), int(self.pc[sid]),
+                    float(self.t[sid]), {"swarm": sid, "leader": int(self.leader[sid]),
+                                         "size": int(self.size[sid]),
+                                         "charge": float(self.charge[sid])})
+
+    def close(self, ids: np.ndarray, s_next: np.ndarray) -> Transitions:
+        """The steps of ``ids`` end in ``s_next``: one Transitions event."""
+        self.has[ids] = False
+        return Transitions(ids.copy(), self.s[ids], self.a[ids], self.r[ids],
+                           np.asarray(s_next, np.int64).copy(), self.pc[ids], self.t[ids],
+                           self.leader[ids], self.size[ids], self.charge[ids])

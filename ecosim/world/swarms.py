@@ -34,7 +34,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import SwarmRule
-from ecosim.world.boundary import Ended, Event, Formed, Joined, Left, Step
+from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
 
 __all__ = ["Swarm", "SwarmRegistry"]
@@ -70,18 +70,23 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 class Swarm:
-    """One swarm: members, leader and the step in flight."""
+    """One swarm: members and leader (its step in flight is in ``World.inflight``)."""
 
-    __slots__ = ("busy", "formed", "id", "leader", "members", "step")
+    __slots__ = ("_inflight", "busy", "formed", "id", "leader", "members")
 
-    def __init__(self, sid: int, members: np.ndarray, t: float) -> None:
+    def __init__(self, sid: int, members: np.ndarray, t: float,
+                 inflight: InFlight | None = None) -> None:
         self.id = sid
         self.members = np.asarray(members, np.int64)
         self.leader = -1
-        #: the decision step awaiting its next state
-        self.step: Step | None = None
         self.busy = False
         self.formed = t
+        self._inflight = inflight
+
+    @property
+    def step(self) -> Step | None:
+        """The decision step awaiting its next state (a copy), or None."""
+        return None if self._inflight is None else self._inflight.step(self.id)
 
     def __repr__(self) -> str:
         return f"Swarm(id={self.id}, members={self.members.tolist()}, leader={self.leader})"
@@ -112,6 +117,8 @@ class SwarmRegistry:
         self.range = float(sensor_range)
         self.events = events
         self.on_end = on_end
+        #: every swarm's decision step in flight, by swarm id (the world fills it)
+        self.inflight = InFlight()
         self.swarms: dict[int, Swarm] = {}
         self._next_id = 0
         self.stats = {
@@ -145,7 +152,7 @@ class SwarmRegistry:
         b = self.bots
         sid = self._next_id
         self._next_id += 1
-        sw = Swarm(sid, np.sort(members), t)
+        sw = Swarm(sid, np.sort(members), t, self.inflight)
         leader = self.elect(sw)
         self.events.append(Formed(sid, self._uids(sw.members), int(b.uid[leader]), t))
         b.swarm[sw.members] = sid

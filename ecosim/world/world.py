@@ -39,8 +39,6 @@ from ecosim.world.boundary import (
     Batch,
     EpisodeEnded,
     Event,
-    Step,
-    Transition,
     check_actions,
 )
 from ecosim.world.bots import SUPPORT_NAMES, WIRE, Bots
@@ -146,6 +144,8 @@ class World:
         self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
         self._ep_reward = 0.0
         self._ep_steps = 0
+        #: the decision steps in flight, by swarm id (closed into Transitions events)
+        self.inflight = self.registry.inflight
         self._traj: list[tuple] = []
         self._kinds = ["bot", *self.adversaries.kinds]
         self.on_progress: Callable[[float], Any] | None = None
@@ -270,20 +270,20 @@ class World:
 
     def _begin(self, deciding: list[Swarm], t: float) -> None:
         """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
-        for sw in deciding:
-            if sw.step is not None:
-                self._count(sw.step)
+        ids = np.fromiter((sw.id for sw in deciding), np.int64, len(deciding))
+        fl = self.inflight
+        fl.fit(int(ids.max()) + 1)
+        closing = fl.has[ids]
+        self._count(ids[closing])
         p = self.decisions.perceive(deciding, t)
-        states = p.s.tolist()
-        for i, sw in enumerate(deciding):
-            if sw.step is not None:
-                self._close(sw, states[i])
+        if closing.any():
+            self._close(ids[closing], p.s[closing])
         self._perceived = p
         self._resume = simpy.Event(self.env)
         self._asked = Batch(
             float(t),
             self.take_events(),
-            np.fromiter((sw.id for sw in deciding), np.int64, len(deciding)),
+            ids,
             p.s,
             p.pc,
             ACTION_MASKS[p.s],
@@ -296,51 +296,46 @@ class World:
         """The rest of the tick once the actions are in: effects, energy, rewards."""
         p, acts, dt, b = self._perceived, self._actions, self.dt, self.bots
         k = len(acts)
-        states, pcs, chosen = p.s.tolist(), p.pc.tolist(), acts.tolist()
-        charges, sizes = p.charge.tolist(), p.size.tolist()
-        leader_uid = b.uid[p.leaders].tolist()
-        for i, sw in enumerate(p.swarms):
-            sw.step = Step(
-                states[i],
-                chosen[i],
-                0.0,
-                pcs[i],
-                t,
-                {"swarm": sw.id, "leader": leader_uid[i], "size": sizes[i], "charge": charges[i]},
-            )
+        ids = self._asked.swarms
+        self.inflight.open(ids, p.s, acts, p.pc, t, b.uid[p.leaders], p.size, p.charge)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
         self.counters["time_in_danger"] += float(IS_DANGER[p.pc].sum()) * dt
         # energy is spent before the rewards: they use the charge after the step
         b.energy(dt, self.weather.irradiance(t), t)
         r = self.decisions.rewards(p, acts, effective)
-        for sw, ri in zip(p.swarms, r.tolist()):
-            sw.step.r = ri
+        self.inflight.r[ids] = r
         self._rewards = r
         self._asked = self._perceived = self._resume = None
 
-    def _count(self, step: Step) -> None:
-        self._ep_steps += 1
-        self._ep_reward += step.r
+    def _count(self, ids: np.ndarray) -> None:
+        """The steps in flight of swarms ``ids`` are observed: count them (in order)."""
+        acc = self._ep_reward
+        for r in self.inflight.r[ids].tolist():
+            acc += r
+        self._ep_reward = acc
+        self._ep_steps += len(ids)
 
-    def _close(self, sw: Swarm, s_next: int) -> None:
-        st = sw.step
-        self.events.append(Transition(sw.id, st.s, st.a, st.r, s_next, st.pc, st.t, st.extra))
-        sw.step = None
+    def _close(self, ids: np.ndarray, s_next: np.ndarray) -> None:
+        self.events.append(self.inflight.close(ids, s_next))
 
     def _swarm_ended(self, sw: Swarm) -> None:
         """A swarm ceases to exist: its step in flight ends in state 17."""
-        if sw.step is not None:
-            self._count(sw.step)
-            self._close(sw, 17)
+        fl = self.inflight
+        if sw.id < len(fl.has) and fl.has[sw.id]:
+            ids = np.array([sw.id], np.int64)
+            self._count(ids)
+            self._close(ids, np.array([17], np.int64))
 
     def _episode_end(self, index: int, start: float, end: float) -> None:
-        ready = [sw for sw in self.registry.swarms.values() if sw.step is not None]
-        if ready:
-            p = self.decisions.perceive(ready, self.env.now)
-            for sw, s in zip(ready, p.s.tolist()):
-                self._count(sw.step)
-                self._close(sw, s)
+        fl, swarms = self.inflight, self.registry.swarms
+        ids = np.fromiter(swarms, np.int64, len(swarms))
+        fl.fit(int(ids.max()) + 1 if len(ids) else 0)
+        ready = ids[fl.has[ids]]
+        if len(ready):
+            p = self.decisions.perceive([swarms[i] for i in ready.tolist()], self.env.now)
+            self._count(ready)
+            self._close(ready, p.s)
         mean = self._ep_reward / self._ep_steps if self._ep_steps else math.nan
         self.events.append(EpisodeEnded(index, start, end, mean, self._ep_steps))
         self._ep_reward, self._ep_steps = 0.0, 0
