@@ -61,13 +61,15 @@ def make_population(
     action_sets: Mapping[Hashable, Sequence[Hashable]],
     *,
     decide_by_reward: bool = False,
-    p_at: str = "after",
+    p_at: str | None = None,
     capacity: int = 16,
     **params: Any,
 ) -> Population:
     """A population of method ``name`` over ``action_sets`` (state -> A(s)).
 
     Parameters are those of ``learning.make(name, ...)`` and are validated the same way.
+    ``p_at`` overrides the method's own ``record_p`` (``"decision"`` / ``"updated"``,
+    the per-object controllers' option) when given.
     """
     if name not in _REGISTRY:
         raise ParameterError(
@@ -176,6 +178,7 @@ class Population:
         decide_by_reward: ``d = 1`` when ``r >= r_ref`` instead of by the choice.
         p_at: ``"after"``: ``p`` holds the preference after the step's update;
             ``"decision"``: the preference in force when the decision was made (Table 1).
+            None (the default): as the method's ``record_p`` says.
         capacity: initial number of slots (grows as needed).
     """
 
@@ -190,9 +193,11 @@ class Population:
         action_sets: Mapping[Hashable, Sequence[Hashable]],
         *,
         decide_by_reward: bool = False,
-        p_at: str = "after",
+        p_at: str | None = None,
         capacity: int = 16,
     ) -> None:
+        if p_at is None:  # the per-object option: record_p "decision" (default) / "updated"
+            p_at = "after" if getattr(params, "record_p", "decision") == "updated" else "decision"
         if p_at not in P_AT:
             raise ParameterError(f"'p_at' must be one of {P_AT} (got {p_at!r})")
         self.params = params

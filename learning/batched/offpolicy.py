@@ -150,7 +150,8 @@ class MCPopulation(_OffPolicy):
 class _RoughOffPolicy(_OffPolicy):
     log_W0 = 0.0  # Alg. 7: W(s, a) <- 1
 
-    def _nu_bar(self, slot: int, current: dict[int, float]) -> np.ndarray:
+    def _nu_bar(self, slot: int, current: dict[int, float], overall: float) -> np.ndarray:
+        """ν̄ by action index for this episode's weights (missing actions filled in)."""
         raise NotImplementedError  # pragma: no cover
 
     def _learn_slot(self, slot, episode, eth, erows) -> None:
@@ -161,7 +162,7 @@ class _RoughOffPolicy(_OffPolicy):
                 tau = t  # Alg. 7: the first time at which a_tau != pi(s_tau)
                 break
         res, current, idx = self.coverage_of(eth, erows, self.params.attributes)  # Eq. 37
-        nu_bar = self._nu_bar(slot, current)  # by action index
+        nu_bar = self._nu_bar(slot, current, res.overall)  # by action index
         log_prod = _neg_log_suffix([e[3] for e in episode], inclusive=True)
         C: dict[tuple, int] = {}
         Rm: dict[tuple, float] = {}
@@ -186,8 +187,8 @@ class TOEPopulation(_RoughOffPolicy):
     name = "toe"
     fields = _RoughOffPolicy._fields()
 
-    def _nu_bar(self, slot, current):
-        out = np.zeros(self.A)
+    def _nu_bar(self, slot, current, overall):
+        out = np.zeros(self.A)  # every action of the episode has rows in its own ethogram
         for i, v in current.items():
             out[i] = v
         return out
@@ -196,13 +197,26 @@ class TOEPopulation(_RoughOffPolicy):
 @register_population
 class EOEPopulation(_RoughOffPolicy):
     name = "eoe"
-    fields = {**_RoughOffPolicy._fields(), "nu_bar": (("A",), float, 0.0)}
+    fields = {**_RoughOffPolicy._fields(), "nu_bar": (("A",), float, 0.0),
+              "nu_bar_has": (("A",), bool, False), "nu_bar_overall": ((), float, 0.0)}
+
+    def _missing(self, slots):
+        if getattr(self.params, "absent", "keep") == "overall":
+            return self.know["nu_bar_overall"][slots]
+        return 0.0
 
     def _r_ref(self, slots, s, k):
-        return self.know["nu_bar"][slots, self.act_idx[s, k]]
+        a = self.act_idx[s, k]
+        return np.where(self.know["nu_bar_has"][slots, a], self.know["nu_bar"][slots, a],
+                        self._missing(slots))
 
-    def _nu_bar(self, slot, current):
-        previous = self.know["nu_bar"][slot].copy()
+    def _nu_bar(self, slot, current, overall):
+        nu, has = self.know["nu_bar"], self.know["nu_bar_has"]
+        previous = np.where(has[slot], nu[slot], self._missing(slot))
+        if getattr(self.params, "absent", "keep") == "overall":
+            has[slot] = False  # in force from the next episode: this episode's only
         for i, v in current.items():
-            self.know["nu_bar"][slot, i] = v  # in force from the next episode
+            nu[slot, i] = v
+            has[slot, i] = True
+        self.know["nu_bar_overall"][slot] = overall
         return previous

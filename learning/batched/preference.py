@@ -70,19 +70,32 @@ class _Preference(Population):
 class _RoughReference:
     """r̄ from rough coverage (Eq. 26) of each slot's episode ethogram (Alg. 3, 5)."""
 
+    _rough_fields = {"r_bar": ((), float, 0.0), "r_bar_a": (("A",), float, 0.0),
+                     "r_bar_a_has": (("A",), bool, False)}
+
     def _reference(self, slots, s, k):
-        if self.params.reference == "action":
-            return self.know["r_bar_a"][slots, self.act_idx[s, k]]
-        return self.know["r_bar"][slots]
+        """r̄ in force for the chosen actions (``RoughReference.reference``)."""
+        r_bar = self.know["r_bar"][slots]
+        if self.params.reference != "action":
+            return r_bar
+        a = self.act_idx[s, k]
+        has = self.know["r_bar_a_has"][slots, a]
+        # an action without blocks in the last episode: its old value, or the overall one
+        missing = r_bar if getattr(self.params, "absent", "keep") == "overall" else 0.0
+        return np.where(has, self.know["r_bar_a"][slots, a], missing)
 
     def _learn(self, slots, rows, per, eth) -> None:
-        r_bar, r_bar_a = self.know["r_bar"], self.know["r_bar_a"]
+        r_bar, r_bar_a, has = self.know["r_bar"], self.know["r_bar_a"], self.know["r_bar_a_has"]
+        fresh = getattr(self.params, "absent", "keep") == "overall"
         for slot, _, erows in per:
             # Alg. 3/5: extract the ethogram, discretise it, compute r_bar as in Eq. 26
             res, nu_bar, _ = self.coverage_of(eth, erows, self.params.attributes)
             r_bar[slot] = res.overall  # Eq. 26 over all blocks
+            if fresh:  # absent actions fall back to r_bar
+                has[slot] = False
             if nu_bar:
                 r_bar_a[slot, list(nu_bar)] = list(nu_bar.values())  # Eq. 26 per action
+                has[slot, list(nu_bar)] = True
 
 
 @register_population
@@ -101,7 +114,7 @@ class IRCPopulation(_Preference):
 @register_population
 class RCRCPopulation(_RoughReference, _Preference):
     name = "rcrc"
-    fields = {**_Preference.fields, "r_bar": ((), float, 0.0), "r_bar_a": (("A",), float, 0.0)}
+    fields = {**_Preference.fields, **_RoughReference._rough_fields}
 
     def _update(self, slots, s, k, r, s_next, p_sa):
         r_bar = self._reference(slots, s, k)
@@ -130,7 +143,7 @@ class ACPopulation(_Preference):
 @register_population
 class ACRCPopulation(_RoughReference, ACPopulation):
     name = "acrc"
-    fields = {**ACPopulation.fields, "r_bar": ((), float, 0.0), "r_bar_a": (("A",), float, 0.0)}
+    fields = {**ACPopulation.fields, **_RoughReference._rough_fields}
 
     def _update(self, slots, s, k, r, s_next, p_sa):
         delta = self._delta(slots, s, r, s_next)

@@ -42,6 +42,10 @@ VARIANTS = [
     ("q_learning", {"exploration": "softmax", "tau": 0.5}),
     ("sarsa", {"exploration": "softmax", "tau": 1.0}),
     ("gradient_bandit", {"alpha": 0.2, "baseline": False}),
+    ("irc", {"beta": 0.5, "record_p": "updated"}),
+    ("rcrc", {"beta": 0.5, "absent": "overall"}),
+    ("acrc", {"beta": 0.4, "absent": "overall", "record_p": "updated"}),
+    ("eoe", {"epsilon": 0.3, "absent": "overall"}),
 ]
 
 
