@@ -70,11 +70,11 @@ def plain_dask(address: str, plan, out: Path) -> float:
 
     specs = [spec.to_dict() for spec in plan.runs]
     dirs = [str(out / "runs" / spec.run_id) for spec in plan.runs]
+    t0 = time.perf_counter()  # connecting is part of it, as it is for the engine
     with Client(address) as client:
-        t0 = time.perf_counter()
         futures = client.map(execute_task, specs, dirs, pure=False)
         client.gather(futures)
-        return time.perf_counter() - t0
+    return time.perf_counter() - t0
 
 
 def calibrate(seconds: float) -> int:
