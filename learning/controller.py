@@ -218,6 +218,20 @@ def method_class(name: str) -> type[Controller]:
         ) from None
 
 
+def make_params(name: str, **params: Any) -> Params:
+    """Method ``name``'s validated hyperparameters; unknown names are refused with the
+    list of known ones."""
+    cls = method_class(name)
+    fields = {f.name for f in dataclasses.fields(cls.Params)}
+    unknown = sorted(set(params) - fields)
+    if unknown:
+        raise ParameterError(
+            f"{name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
+            f"known: {', '.join(sorted(fields)) or '(none)'}"
+        )
+    return cls.Params(**params)
+
+
 def make(
     name: str,
     *,
@@ -240,14 +254,7 @@ def make(
             with the list of known ones.
     """
     cls = method_class(name)
-    fields = {f.name for f in dataclasses.fields(cls.Params)}
-    unknown = sorted(set(params) - fields)
-    if unknown:
-        raise ParameterError(
-            f"{name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
-            f"known: {', '.join(sorted(fields)) or '(none)'}"
-        )
-    p = cls.Params(**params)
+    p = make_params(name, **params)
     if rng is None:
         rng = np.random.default_rng(seed)
     return cls(p, rng=rng, agent=agent, decide_by_reward=decide_by_reward)

@@ -129,14 +129,18 @@ class Controllers:
                     for u in ev.members:
                         carried[u] = snapshot
             elif kind is EpisodeEnded:
-                parts = self._ended + [c.end_episode() for c in ctl.values()]
-                self._ended = []
-                rec = EpisodeRecord(
-                    ev.index, ev.start, ev.end, Ethogram.concat(parts), ev.mean_reward,
-                    ev.decisions,
-                )
-                self.episode = ev.index + 1
-                done.append(rec)
-                if on_episode is not None:
-                    on_episode(rec)
+                self._episode_ended(ev, [c.end_episode() for c in ctl.values()], done, on_episode)
         return done
+
+    def _episode_ended(self, ev: EpisodeEnded, parts: list[Ethogram], done: list,
+                       on_episode: Callable[[EpisodeRecord], Any] | None) -> None:
+        """The episode's record: the ended swarms' ethograms, then the live ones'."""
+        parts = [*self._ended, *parts]
+        self._ended = []
+        rec = EpisodeRecord(
+            ev.index, ev.start, ev.end, Ethogram.concat(parts), ev.mean_reward, ev.decisions,
+        )
+        self.episode = ev.index + 1
+        done.append(rec)
+        if on_episode is not None:
+            on_episode(rec)

@@ -29,7 +29,6 @@ from ecosim.world.boundary import (
 )
 from ecosim.world.clock import EpisodeRecord
 from learning.batched import make_population, population_names
-from learning.ethogram import Ethogram
 
 __all__ = ["BatchedControllers", "batchable"]
 
@@ -132,16 +131,7 @@ class BatchedControllers(Controllers):
                         carried[u] = snapshot
                 pop.release(sl)
             elif kind is EpisodeEnded:
-                parts = [*self._ended, pop.end(list(self.slots.values()))]
-                self._ended = []
-                rec = EpisodeRecord(
-                    ev.index, ev.start, ev.end, Ethogram.concat(parts), ev.mean_reward,
-                    ev.decisions,
-                )
-                self.episode = ev.index + 1
-                done.append(rec)
-                if on_episode is not None:
-                    on_episode(rec)
+                self._episode_ended(ev, [pop.end(list(self.slots.values()))], done, on_episode)
         if run:
             self._observe(run)
         return done

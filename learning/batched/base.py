@@ -25,13 +25,12 @@ computed with ``math.exp``.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from learning.controller import method_class
+from learning.controller import make_params
 from learning.errors import ParameterError
 from learning.ethogram import Ethogram, _label_array
 from learning.roughsets import ethogram_coverage
@@ -75,16 +74,9 @@ def make_population(
         raise ParameterError(
             f"no batched population for {name!r}; batched: {', '.join(population_names())}"
         )
-    cls = method_class(name)
-    fields = {f.name for f in dataclasses.fields(cls.Params)}
-    unknown = sorted(set(params) - fields)
-    if unknown:
-        raise ParameterError(
-            f"{name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
-            f"known: {', '.join(sorted(fields)) or '(none)'}"
-        )
+    p = make_params(name, **params)
     return _REGISTRY[name](
-        cls.Params(**params), action_sets, decide_by_reward=decide_by_reward, p_at=p_at,
+        p, action_sets, decide_by_reward=decide_by_reward, p_at=p_at,
         capacity=capacity,
     )
 
