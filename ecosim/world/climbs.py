@@ -14,7 +14,8 @@ import simpy
 from ecosim.scenario.schema import Speeds
 from ecosim.world.bots import IDLE, MOVE, TOWER, WIRE, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.swarms import Swarm
+from ecosim.world.records import NULL_LOG
+from ecosim.world.swarms import Swarm, _centre
 
 __all__ = ["Climbs"]
 
@@ -38,6 +39,7 @@ class Climbs:
         speed: Speeds,
         exists: Callable[[int], bool],
     ) -> None:
+        self.event_log = NULL_LOG
         self.env = env
         self.bots = bots
         self.geometry = geometry
@@ -83,6 +85,8 @@ class Climbs:
         if self.exists(sw.id):
             sw.busy = False
             self.mounts += 1
+            self.event_log.emit("mount", self.env.now, g.tx[j], g.ty[j], swarm=sw.id, tower=j,
+                                size=len(m))
 
     def _descend(self, sw: Swarm, m: np.ndarray, dur: float):
         yield self.env.timeout(dur)
@@ -92,6 +96,8 @@ class Climbs:
         b.activity[m] = IDLE
         if self.exists(sw.id):
             sw.busy = False
+            self.event_log.emit("dismount", self.env.now, *_centre(b, m), swarm=sw.id,
+                                size=len(m))
 
     def _start(self, sw: Swarm, m: np.ndarray, z0: float | None, z1: float, dur: float) -> None:
         b, now = self.bots, self.env.now

@@ -44,6 +44,7 @@ from ecosim.world.bots import GROUND, IDLE, MOVE, RAPID, RECHARGE, SHUTDOWN, WIR
 from ecosim.world.climbs import Climbs
 from ecosim.world.geometry import Geometry, Towers
 from ecosim.world.hazards import EmfFaults, LightningStrikes
+from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import Swarm
 from ecosim.world.weather import Weather
 
@@ -117,6 +118,7 @@ class DecisionStep:
     """
 
     def __init__(self, parts: Senses, scenario: Scenario, dt: float) -> None:
+        self.event_log = NULL_LOG
         self.parts = parts
         self.cfg = scenario.bots
         self.detect_range = scenario.world.tower_detect_range
@@ -194,11 +196,13 @@ class DecisionStep:
             j, first = np.unique(j, return_index=True)
             insp = insp[first]
             w.towers.inspect(j, t)
+            self.event_log.emit("inspection", t, g.tx[j], g.ty[j], tower=j,
+                                swarm=np.array([p.swarms[i].id for i in insp.tolist()]))
             effective[insp] = True
         # report EMF
         rep = np.flatnonzero((acts == T.REPORT_EMF) & (p.emf >= 0))
         if len(rep):
-            w.emf.report(p.emf[rep])
+            w.emf.report(p.emf[rep], by=np.array([p.swarms[i].id for i in rep.tolist()]))
             effective[rep] = True
         self._move(p, acts, needs)
         # mount / dismount start a climb; the swarm is busy until it ends.  A mount

@@ -78,12 +78,16 @@ class Simulation:
         return self.world.stats
 
     def trajectory(self) -> pa.Table:
-        """Sampled positions (long format: t, kind, id, x, y, z, support)."""
+        """The trajectory samples not yet taken (columns in docs/ecosystem.md)."""
         return self.world.trajectory()
 
     def take_trajectory(self) -> pa.Table:
         """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
         return self.world.take_trajectory()
+
+    def take_records(self) -> pa.Table:
+        """The ``events.parquet`` rows since the last call (then forgotten)."""
+        return self.world.take_records()
 
     def run(
         self,

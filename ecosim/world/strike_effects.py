@@ -12,6 +12,7 @@ import numpy as np
 
 from ecosim.scenario.schema import Lightning
 from ecosim.world.bots import TOWER, WIRE, Bots
+from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import Swarm
 
 __all__ = ["StrikeEffects"]
@@ -34,6 +35,7 @@ class StrikeEffects:
         swarms: Callable[[], Iterable[Swarm]],
         rng: np.random.Generator,
     ) -> None:
+        self.event_log = NULL_LOG
         self.bots = bots
         self.cfg = cfg
         self.swarms = swarms
@@ -44,6 +46,7 @@ class StrikeEffects:
         """A strike lands at (x, y)."""
         b, c = self.bots, self.cfg
         r2 = c.danger_radius**2
+        dismounted = self.forced_dismounts
         near = b.alive & ((b.x - x) ** 2 + (b.y - y) ** 2 <= r2)
         forced = near & (b.support == WIRE)
         for sw in self.swarms():
@@ -58,5 +61,8 @@ class StrikeEffects:
         hurt = np.flatnonzero(forced | (near & (b.support == TOWER)))
         b.drain(hurt, c.damage)
         fi = np.flatnonzero(forced)
-        b.kill(fi[self.rng.random(len(fi)) < c.kill_chance], "lightning")
+        killed = fi[self.rng.random(len(fi)) < c.kill_chance]
+        self.event_log.emit("strike", self.event_log.now(), x, y, victims=len(hurt),
+                            killed=len(killed), dismounted=self.forced_dismounts - dismounted)
+        b.kill(killed, "lightning")
         b.drop(fi[b.alive[fi]])

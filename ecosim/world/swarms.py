@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["Swarm", "SwarmRegistry"]
 
@@ -67,6 +68,13 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
             parent = pp
     roots, lab = np.unique(parent, return_inverse=True)
     return len(roots), lab
+
+
+def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
+    """Where a swarm is, for its events (no position once it has no members)."""
+    if not len(members):
+        return None, None
+    return float(b.x[members].mean()), float(b.y[members].mean())
 
 
 class Swarm:
@@ -112,6 +120,7 @@ class SwarmRegistry:
         events: list[Event],
         on_end: Callable[[Swarm], None],
     ) -> None:
+        self.event_log = NULL_LOG
         self.bots = bots
         self.rule = rule
         self.range = float(sensor_range)
@@ -137,8 +146,12 @@ class SwarmRegistry:
     # -- elementary changes -------------------------------------------------------------
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
-        m = sw.members
-        sw.leader = int(m[np.lexsort((m, self.bots.born[m]))[0]])
+        m, old, b = sw.members, sw.leader, self.bots
+        sw.leader = int(m[np.lexsort((m, b.born[m]))[0]])
+        if 0 <= old != sw.leader:
+            self.event_log.emit("leader_change", self.event_log.now(), b.x[sw.leader],
+                                b.y[sw.leader], swarm=sw.id, leader=b.uid[sw.leader],
+                                other=b.uid[old])
         return sw.leader
 
     def _uids(self, idx: np.ndarray) -> tuple[int, ...]:
@@ -157,6 +170,8 @@ class SwarmRegistry:
         self.events.append(Formed(sid, self._uids(sw.members), int(b.uid[leader]), t))
         b.swarm[sw.members] = sid
         self.swarms[sid] = sw
+        self.event_log.emit("swarm_formed", t, *_centre(b, sw.members), swarm=sid,
+                         size=len(sw.members), leader=b.uid[leader])
         self.stats["swarms_formed"] += 1
         return sw
 
@@ -185,9 +200,14 @@ class SwarmRegistry:
         else:
             self.elect(sw)
 
-    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None) -> None:
+    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None,
+                 dispersed: bool = False) -> None:
         """End ``sw``: its members go lone carrying its knowledge (or join ``absorbed_by``)."""
         b = self.bots
+        kind = ("swarm_merged" if absorbed_by else "swarm_dispersed" if dispersed
+                else "swarm_dissolved")
+        self.event_log.emit(kind, t, *_centre(b, sw.members), swarm=sw.id, size=len(sw.members),
+                         **({"other": absorbed_by.id} if absorbed_by else {}))
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
         members = sw.members
@@ -279,7 +299,7 @@ class SwarmRegistry:
         sids = [s for s in np.unique(b.swarm[group]).tolist() if s >= 0 and s in self.swarms]
         if len(group) > rule.max_size:
             for s in sids:
-                self.dissolve(self.swarms[s], t)
+                self.dissolve(self.swarms[s], t, dispersed=True)
                 self.stats["swarms_dispersed"] += 1
                 self.stats["swarms_dissolved"] -= 1
             b.cooldown_until[group] = t + rule.disperse_time

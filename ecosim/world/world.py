@@ -41,13 +41,14 @@ from ecosim.world.boundary import (
     Event,
     check_actions,
 )
-from ecosim.world.bots import SUPPORT_NAMES, WIRE, Bots
+from ecosim.world.bots import WIRE, Bots
 from ecosim.world.climbs import Climbs
 from ecosim.world.clock import EpisodeClock
 from ecosim.world.decisions import IS_DANGER, DecisionStep, Perception, Senses
 from ecosim.world.geometry import Geometry, Towers
 from ecosim.world.hazards import EmfFaults, LightningStrikes
 from ecosim.world.lone import LoneBots
+from ecosim.world.records import EventLog, TrajectorySampler
 from ecosim.world.strike_effects import StrikeEffects
 from ecosim.world.swarms import Swarm, SwarmRegistry
 from ecosim.world.weather import Weather
@@ -146,8 +147,17 @@ class World:
         self._ep_steps = 0
         #: the decision steps in flight, by swarm id (closed into Transitions events)
         self.inflight = self.registry.inflight
-        self._traj: list[tuple] = []
-        self._kinds = ["bot", *self.adversaries.kinds]
+        #: the records for pictures (events.parquet rows; see ecosim.world.records)
+        self.event_log = EventLog(lambda: self.env.now, enabled=scenario.output.events)
+        for part in (self.weather, self.emf, self.bots, self.adversaries, self.registry,
+                     self.climbs, self.strikes, self.decisions):
+            part.event_log = self.event_log
+        g = self.geometry
+        # the towers' last inspections before the run (t < 0; drawn by the towers stream)
+        self.event_log.emit("inspection", self.towers.last, g.tx, g.ty,
+                            tower=np.arange(g.n_towers))
+        self.sampler = TrajectorySampler(self.env, self.bots, self.registry, self.adversaries,
+                                         scenario.output.trajectory_interval)
         self.on_progress: Callable[[float], Any] | None = None
         # the decision step in flight: the batch handed out and what the tick resumes with
         self._asked: Batch | None = None
@@ -161,8 +171,6 @@ class World:
         self._arrivals_rng = rng["arrivals"]
         if scenario.bots.arrival_rate > 0:
             self.env.process(self._arrivals(scenario.bots.arrival_rate))
-        if scenario.output.trajectory_interval > 0:
-            self.env.process(self._sampler(scenario.output.trajectory_interval))
 
     # -- the boundary ---------------------------------------------------------------------
     @property
@@ -297,6 +305,7 @@ class World:
         k = len(acts)
         ids = self._asked.swarms
         self.inflight.open(ids, p.s, acts, p.pc, t, b.uid[p.leaders], p.size, p.charge)
+        self.sampler.decided(self._asked.swarms, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
         self.counters["time_in_danger"] += float(IS_DANGER[p.pc].sum()) * dt
@@ -337,6 +346,8 @@ class World:
             self._close(ready, p.s)
         mean = self._ep_reward / self._ep_steps if self._ep_steps else math.nan
         self.events.append(EpisodeEnded(index, start, end, mean, self._ep_steps))
+        self.event_log.emit("episode_end", end, episode=index, steps=self._ep_steps,
+                            reward=self._ep_reward)
         self._ep_reward, self._ep_steps = 0.0, 0
         self.counters["episodes"] += 1
         self._flush = True
@@ -351,6 +362,8 @@ class World:
         p_tick = 1.0 - (1.0 - w.blow_off_chance) ** self.dt
         off = exposed[b.rng.random(len(exposed)) < p_tick]
         if len(off):
+            self.event_log.emit("blown_off", t, b.x[off], b.y[off], bot=b.uid[off],
+                                swarm=b.swarm[off])
             self.counters["blown_off"] += len(off)
             b.drop(off)
             b.kill(off[b.rng.random(len(off)) < w.fall_kill_chance], "wind")
@@ -390,68 +403,13 @@ class World:
         }
 
     def trajectory(self) -> pa.Table:
-        """Sampled positions (long format: t, kind, id, x, y, z, support)."""
-        return _trajectory_table(self._traj, self._kinds)
+        """The samples not yet taken (long format; the columns are in docs/ecosystem.md)."""
+        return self.sampler.peek()
 
     def take_trajectory(self) -> pa.Table:
         """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
-        table, self._traj = _trajectory_table(self._traj, self._kinds), []
-        return table
+        return self.sampler.take()
 
-    def _sampler(self, interval: float):
-        k = 0
-        while True:
-            b, a, t = self.bots, self.adversaries, float(self.env.now)
-            i = np.flatnonzero(b.alive)
-            self._traj.append(
-                (t, 0, b.uid[i].astype(np.int32), b.x[i], b.y[i], b.z[i], b.support[i])
-            )
-            if a.n:
-                self._traj.append(
-                    (
-                        t,
-                        1,
-                        np.arange(a.n, dtype=np.int32),
-                        a.x.copy(),
-                        a.y.copy(),
-                        np.zeros(a.n),
-                        a.pop.astype(np.int8),
-                    )
-                )
-            k += 1
-            yield self.env.timeout(k * interval - self.env.now)
-
-
-def _trajectory_table(chunks: list[tuple], kinds: list[str]) -> pa.Table:
-    ts, kind, ids, xs, ys, zs, sup = [], [], [], [], [], [], []
-    for t, is_adv, i, x, y, z, s in chunks:
-        n = len(i)
-        ts.append(np.full(n, t))
-        ids.append(i)
-        xs.append(np.asarray(x, np.float32))
-        ys.append(np.asarray(y, np.float32))
-        zs.append(np.asarray(z, np.float32))
-        if is_adv:
-            kind.append(1 + np.asarray(s, np.int32))  # population index -> kind
-            sup.append(np.zeros(n, np.int32))
-        else:
-            kind.append(np.zeros(n, np.int32))
-            sup.append(np.asarray(s, np.int32))
-    cat = lambda parts: np.concatenate(parts) if parts else np.zeros(0)  # noqa: E731
-    kind_idx = cat(kind).astype(np.int32)
-    sup_idx = cat(sup).astype(np.int32)
-    return pa.table(
-        {
-            "t": pa.array(cat(ts).astype(float)),
-            "kind": pa.DictionaryArray.from_arrays(pa.array(kind_idx), pa.array(kinds)).cast(
-                pa.string()
-            ),
-            "id": pa.array(cat(ids).astype(np.int32)),
-            "x": pa.array(cat(xs).astype(np.float32)),
-            "y": pa.array(cat(ys).astype(np.float32)),
-            "z": pa.array(cat(zs).astype(np.float32)),
-            "support": pa.DictionaryArray.from_arrays(
-                pa.array(sup_idx), pa.array(list(SUPPORT_NAMES))
-            ).cast(pa.string()),
-        }
-    )
+    def take_records(self) -> pa.Table:
+        """The ``events.parquet`` rows recorded since the last call, then forget them."""
+        return self.event_log.take()

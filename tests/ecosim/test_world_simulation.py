@@ -108,10 +108,11 @@ def test_rng_streams_one_per_component():
 
 
 def test_trajectory_table():
-    """Positions of bots and adversaries, sampled every trajectory_interval, in long format."""
+    """Bots and adversaries, sampled every trajectory_interval, in long format."""
     sim, _ = collect(busy(duration=5.0))
     tab = sim.trajectory()
-    assert tab.column_names == ["t", "kind", "id", "x", "y", "z", "support"]
+    assert tab.column_names == ["t", "kind", "id", "x", "y", "z", "support", "swarm", "leader",
+                                "charge", "state", "action", "dormant"]
     df = tab.to_pandas()
     assert sorted(df["t"].unique()) == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert set(df["kind"]) == {"bot", "fox"}
