@@ -32,7 +32,7 @@ class ACParams(PreferenceParams):
     """Hyperparameters of the actor-critic method (Alg. 4)."""
 
     beta: float = 0.1
-    """Preference step size β in (0, 1] (Eq. 28)."""
+    """Preference step size β in (0, 1] (Eq. 28; Eq. 29 in ACRC)."""
     gamma: float = 1.0
     """Discount rate γ in [0, 1] (Eq. 27)."""
 
@@ -79,18 +79,9 @@ class AC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class ACRCParams(RoughParams):
-    """Hyperparameters of the rough coverage actor-critic method (Alg. 5)."""
-
-    beta: float = 0.1
-    """Preference step size β in (0, 1] (Eq. 29)."""
-    gamma: float = 1.0
-    """Discount rate γ in [0, 1] (Eq. 27)."""
-
-    def validate(self) -> None:
-        super().validate()
-        unit_interval("beta", self.beta, open_low=True)
-        unit_interval("gamma", self.gamma, open_low=False)
+class ACRCParams(RoughParams, ACParams):
+    """Hyperparameters of the rough coverage actor-critic method (Alg. 5): AC's β and γ
+    and the rough reference's options."""
 
 
 @register
