@@ -173,6 +173,8 @@ class Run:
             directory exists and stopped when the simulation ends.
         on_episode: called with each :class:`EpisodeSummary` after its file is written.
         argv: the command line, for the manifest.
+        overrides: the ``--set`` items already applied to ``scenario`` (for the manifest,
+            beside the resolved scenario).
         writer: "process" (files written by a writer process; the default) or "inline"
             (in this process; sweeps use it, see :mod:`ecosim.run_writer`).
     """
@@ -189,6 +191,7 @@ class Run:
         on_episode: Callable[[EpisodeSummary], None] | None = None,
         argv: list[str] | None = None,
         writer: str = "process",
+        overrides: list[str] | None = None,
     ) -> None:
         self.scenario = scenario
         self.writer_kind = writer
@@ -199,6 +202,7 @@ class Run:
         self.companion_starters = dict(companions or {})
         self.on_episode_hook = on_episode
         self.argv = list(argv) if argv is not None else None
+        self.overrides = list(overrides or [])
         self._stop_requested: str | None = None
         self._episodes = _EpisodeLog()
         self._pending_empty: list[int] = []
@@ -314,6 +318,7 @@ class Run:
             scenario_file=self.scenario_file,
             scenario_text=self.scenario_text,
             scenario_resolved=sc.model_dump(mode="json"),
+            overrides=self.overrides,
             seed=sc.seed,
             duration=sc.duration,
             method=sc.controller.method,

@@ -36,6 +36,7 @@ __all__ = [
     "check_range",
     "make",
     "method_names",
+    "method_reference",
     "register",
 ]
 
@@ -171,7 +172,7 @@ class Controller(ABC):
         """Write a checkpoint (method, parameters, knowledge, episode counter)."""
         blob = {
             "format": CHECKPOINT_FORMAT,
-            "method": self.name,
+            "method": method_reference(type(self)),
             "params": dataclasses.asdict(self.params),
             "knowledge": self.knowledge(),
             "episode": self.ethogram.episode,
@@ -204,18 +205,35 @@ def register(cls: C) -> C:
 
 
 def method_names() -> list[str]:
-    """Sorted names that :func:`make` accepts."""
-    return sorted(_REGISTRY)
+    """Sorted names that :func:`make` accepts: the registered methods and the installed
+    ``ecosim.controllers`` entry points (any ``module:Class`` is accepted too)."""
+    from learning import usermethods
+
+    return sorted({*_REGISTRY, *usermethods.entry_point_names()})
 
 
 def method_class(name: str) -> type[Controller]:
-    """The class registered under ``name``."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
+    """The class behind ``name``: a registered method, an ``ecosim.controllers`` entry
+    point, or a ``module:Class`` reference to a :class:`Controller` subclass."""
+    cls = _REGISTRY.get(name)
+    if cls is not None:
+        return cls
+    from learning import usermethods
+
+    cls = usermethods.resolve(name)
+    if cls is None:
         raise UnknownMethodError(
-            f"unknown learning method {name!r}; known methods: {', '.join(method_names())}"
-        ) from None
+            f"unknown learning method {name!r}; known methods: {', '.join(method_names())}, "
+            f"or 'module:Class' for your own (docs/controllers.md)"
+        )
+    return cls
+
+
+def method_reference(cls: type[Controller]) -> str:
+    """The name :func:`make` knows ``cls`` by: its registered name, else ``module:Class``."""
+    from learning import usermethods
+
+    return cls.name if _REGISTRY.get(cls.name) is cls else usermethods.class_reference(cls)
 
 
 def make(
@@ -230,8 +248,8 @@ def make(
     """Build a controller of method ``name`` with hyperparameters ``params``.
 
     Args:
-        name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe`` and the
-            textbook baselines).
+        name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe``, the
+            textbook baselines, installed ``ecosim.controllers``) or ``"module:Class"``.
         seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given).
         rng: the generator to use.
         agent: id for the ethogram's ``agent`` column.

@@ -18,12 +18,27 @@ from typing import Annotated, Any
 import typer
 
 import learning
+from ecosim import usercode
 from ecosim.errors import ScenarioError
 from ecosim.run import Run, RunResult
-from ecosim.scenario import Scenario, check_controller, check_method, override
+from ecosim.scenario import (
+    Scenario,
+    check_controller,
+    check_method,
+    controller_problems,
+    override,
+)
+from ecosim.scenario import overrides as ov
 from ecosim.scenario.loader import load_model_text, read_text, section_problems
+from ecosim.scenario.yamlpos import Located, format_path
 
 __all__ = ["register"]
+
+#: ``--set KEY.PATH=VALUE``, repeatable (run, validate, sweep, track).
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", metavar="KEY.PATH=VALUE",
+    help="Override a scenario key, value parsed as YAML (repeatable): "
+         "--set bots.count=20 --set controller.params.beta=0.5.")]
 
 EXIT_STATUS = {"complete": 0, "failed": 1, "interrupted": 130}
 #: Subdirectory of the run directory where the tracker (a scenario's vision section) writes.
@@ -41,16 +56,34 @@ def _fail(exc: ScenarioError, filename: str) -> typer.Exit:
 
 def prepare(
     file: Path, *, seed: int | None = None, duration: float | None = None,
-    method: str | None = None,
+    method: str | None = None, sets: list[str] | tuple[str, ...] = (),
 ) -> tuple[Scenario, str]:
     """Load ``file`` and apply the command-line overrides; raise on any problem.
+
+    ``sets`` are ``--set KEY.PATH=VALUE`` items (:mod:`ecosim.scenario.overrides`),
+    applied after the file and before ``--seed``/``--duration``/``--method``.  Every
+    problem of the file and of the overrides is raised at once.
 
     A ``--method`` different from the file's keeps only the file's parameters the new
     method knows (the others are named on stderr), so ``--method random`` works on any
     scenario.
     """
     text = read_text(file)
-    scenario, located = load_model_text(text, Scenario, filename=str(file), strict=True)
+    usercode.add_search_paths(file)  # a user's module:Class next to the scenario, or here
+    overrides, problems = ov.parse_all(sets)
+    good, more = ov.checked(overrides, Scenario)
+    problems += more
+    try:
+        scenario, located = load_model_text(text, Scenario, filename=str(file), strict=True)
+    except ScenarioError as exc:  # also report the sections checked after the schema
+        raise ScenarioError([*exc.problems, *_section_problems(text, str(file)),
+                             *problems]) from None
+    try:
+        scenario = ov.override_model(scenario, good, strict=True)
+    except ScenarioError as exc:
+        problems += exc.problems
+    if problems:
+        raise ScenarioError(list(dict.fromkeys(problems)))
     changes: dict[str, Any] = {}
     if seed is not None:
         changes["seed"] = seed
@@ -75,13 +108,56 @@ def prepare(
                 next((f"{flag}:{p[len(key) + 1:]}" for key, flag in flags.items()
                       if p.startswith(f"{key}:")), f"command line: {p}")
                 for p in exc.problems]) from None
-    check_controller(scenario, filename=str(file), located=located)
+    touched = {o.path[0] for o in overrides}
+    if "controller" in touched:  # the file's positions would point at the wrong value
+        mine = [o for o in overrides if o.path[0] == "controller"]
+        bad = controller_problems(scenario.controller, None)
+        if bad:
+            raise ScenarioError([ov.blame(mine, p.path, p.message) for p in bad])
+    else:
+        check_controller(scenario, filename=str(file), located=located)
     if scenario.vision is not None:
-        _check_vision(scenario.vision, located, str(file))
+        if "vision" in touched:
+            _check_vision(scenario.vision, Located(), "--set " + next(
+                o.text for o in reversed(overrides) if o.path[0] == "vision"), positions=False)
+        else:
+            _check_vision(scenario.vision, located, str(file))
     return scenario, text
 
 
-def _check_vision(section: dict[str, Any], located: Any, filename: str) -> None:
+def _section_problems(text: str, filename: str) -> list[str]:
+    """Problems of the controller and vision sections of a file the schema refused.
+
+    These sections are checked by building a controller and with the tracker's model,
+    which normally happens after the schema accepts the file; here they are checked on
+    their own so that a bad ``method`` is reported with the other problems.
+    """
+    from pydantic import ValidationError
+
+    from ecosim.scenario.schema import ControllerSpec
+    from ecosim.scenario.yamlpos import parse
+
+    located = parse(text)
+    data = located.data if isinstance(located.data, dict) else {}
+    out: list[str] = []
+    section = data.get("controller")
+    if isinstance(section, dict):
+        try:
+            spec = ControllerSpec.model_validate(section, strict=True)
+        except ValidationError:
+            spec = None  # the schema's own problems already name it
+        if spec is not None:
+            out += [p.format(filename) for p in controller_problems(spec, located)]
+    if isinstance(data.get("vision"), dict):
+        try:
+            _check_vision(data["vision"], located, filename)
+        except ScenarioError as exc:
+            out += exc.problems
+    return out
+
+
+def _check_vision(section: dict[str, Any], located: Any, filename: str, *,
+                  positions: bool = True) -> None:
     """A scenario's ``vision:`` section is checked with the tracker's own model, in place."""
     try:
         from vision.config import VisionConfig
@@ -89,7 +165,8 @@ def _check_vision(section: dict[str, Any], located: Any, filename: str) -> None:
         return
     problems = section_problems(section, VisionConfig, located, ("vision",))
     if problems:
-        raise ScenarioError([p.format(filename) for p in problems])
+        raise ScenarioError([p.format(filename) if positions else
+                             f"{filename}: {format_path(p.path)}: {p.message}" for p in problems])
 
 
 _HAZARDS = (("storms", "storms"), ("lightning_strikes", "lightning strikes"),
@@ -207,16 +284,20 @@ def run(
     out: Annotated[Path | None, typer.Option(
         help="Parent folder of the run directory (default: the scenario's output.dir).")] = None,
     method: Annotated[str | None, typer.Option(
-        help="Learning method, any name learning.make knows.")] = None,
+        help="Learning method: a name learning.make knows, an installed ecosim.controllers "
+             "entry point, or module:Class.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    sets: SetOption = None,
 ) -> None:
     """Run a scenario: one Parquet ethogram per episode, trajectories and a manifest."""
     try:
-        scenario, text = prepare(file, seed=seed, duration=duration, method=method)
+        scenario, text = prepare(file, seed=seed, duration=duration, method=method,
+                                 sets=sets or ())
     except ScenarioError as exc:
         raise _fail(exc, str(file)) from None
     runner = Run(scenario, scenario_text=text, scenario_file=file, out=out,
-                 companions=_companions(scenario, text), argv=sys.argv)
+                 companions=_companions(scenario, text), argv=sys.argv,
+                 overrides=list(sets or ()))
     if not quiet and sys.stderr.isatty():
         with _Bar(scenario.duration) as bar:
             result = runner.execute(on_progress=bar)
@@ -232,12 +313,22 @@ def run(
 def validate(
     file: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
     method: Annotated[str | None, typer.Option(help="Check with this learning method.")] = None,
+    sets: SetOption = None,
+    print_: Annotated[bool, typer.Option(
+        "--print", help="Print the resolved scenario (overrides applied, every default "
+                        "filled in) as YAML on stdout.")] = False,
 ) -> None:
     """Check a scenario file without running it (exit 2 with every problem listed)."""
     try:
-        scenario, _ = prepare(file, method=method)
+        scenario, _ = prepare(file, method=method, sets=sets or ())
     except ScenarioError as exc:
         raise _fail(exc, str(file)) from None
+    if print_:
+        import yaml
+
+        print(yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False,
+                             allow_unicode=True), end="")
+        return
     lines = sum(len(line.towers) for line in scenario.world.lines)
     print(f"{file}: ok: scenario {scenario.name!r}, {scenario.bots.count} bots, "
           f"{sum(a.count for a in scenario.adversaries)} adversaries, "
@@ -255,7 +346,7 @@ def docs(
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``run``, ``validate`` and the hidden ``docs`` to the ``ecosim`` command."""
+    """Add ``run``, ``validate`` and ``docs`` to the ``ecosim`` command."""
     app.command("run")(run)
     app.command("validate")(validate)
-    app.command("docs", hidden=True)(docs)
+    app.command("docs")(docs)

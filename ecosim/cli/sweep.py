@@ -9,7 +9,9 @@ from typing import Annotated
 
 import typer
 
+from ecosim import usercode
 from ecosim.cli import _tracker_kind  # noqa: F401  (registers the "tracker" run kind)
+from ecosim.cli.run import SetOption
 from ecosim.errors import ScenarioError
 from ecosim.sweep import load_plan, run_sweep
 
@@ -33,10 +35,12 @@ def sweep(
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="Validate and list the runs; run nothing.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    sets: SetOption = None,
 ) -> None:
     """Run every run of a sweep that is not complete yet; resumable, one task per run."""
+    usercode.add_search_paths(file)  # a user's module:Class beside the sweep file, or here
     try:
-        plan = load_plan(file, seeds=seeds, duration=duration)
+        plan = load_plan(file, seeds=seeds, duration=duration, sets=sets or ())
     except ScenarioError as exc:
         for line in exc.problems:
             print(line, file=sys.stderr)

@@ -12,8 +12,11 @@ from typing import Annotated, Any
 import typer
 
 import learning
+from ecosim import usercode
+from ecosim.cli.run import SetOption
 from ecosim.errors import ScenarioError
-from ecosim.scenario import load_model, read_text
+from ecosim.scenario import read_text
+from ecosim.scenario.overrides import load_with_overrides
 from learning.records import new_run_dir
 from vision.config import TrackerScenario, parse_vision
 from vision.errors import VisionError
@@ -97,7 +100,9 @@ def track(
         ),
     ] = None,
     method: Annotated[
-        str | None, typer.Option(help="Learning method, any name learning.make knows.")
+        str | None, typer.Option(
+            help="Learning method: a name learning.make knows, an installed "
+                 "ecosim.controllers entry point, or module:Class.")
     ] = None,
     duration: Annotated[float | None, typer.Option(help="Seconds to track (> 0).")] = None,
     faster_than_real_time: Annotated[
@@ -110,10 +115,12 @@ def track(
     out: Annotated[Path, typer.Option(help="Parent folder of the run directory.")] = Path("runs"),
     seed: Annotated[int | None, typer.Option(min=0, help="Override the scenario's seed.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live progress line.")] = False,
+    sets: SetOption = None,
 ) -> None:
     """Track the metronome (or any moving target) with a camera on a servo, learning as it goes."""
+    usercode.add_search_paths(file)
     try:
-        sc = load_model(file, TrackerScenario)
+        sc = load_with_overrides(file, TrackerScenario, sets or ())
     except ScenarioError as exc:
         for line in exc.problems:
             print(line, file=sys.stderr)

@@ -16,7 +16,7 @@ from typing import Any
 import learning
 from ecosim.errors import ScenarioError
 from ecosim.scenario.loader import load_model, load_model_text, read_text
-from ecosim.scenario.schema import Scenario
+from ecosim.scenario.schema import ControllerSpec, Scenario
 from ecosim.scenario.yamlpos import Located, Mark, Problem, format_path
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "ScenarioError",
     "check_controller",
     "check_method",
+    "controller_problems",
     "load",
     "load_model",
     "load_model_text",
@@ -32,23 +33,36 @@ __all__ = [
 ]
 
 
+def _method_problem(name: str) -> str | None:
+    """Why ``learning.make`` cannot build method ``name`` (None if it can)."""
+    if name in learning.method_names():
+        return None
+    try:
+        learning.method_class(name)
+    except learning.UnknownMethodError as exc:
+        if ":" in name or "entry point" in str(exc):
+            return str(exc)  # a user's module:Class: say what went wrong with it
+        return (f"expected one of {', '.join(learning.method_names())}, or 'module:Class' "
+                f"for your own controller (got {name!r})")
+    return None
+
+
 def check_method(name: str, *, where: str = "controller.method") -> None:
     """Refuse a method name ``learning.make`` does not know, listing the known ones."""
-    known = learning.method_names()
-    if name not in known:
-        raise ScenarioError([f"{where}: expected one of {', '.join(known)} (got {name!r})"])
+    problem = _method_problem(name)
+    if problem is not None:
+        raise ScenarioError([f"{where}: {problem}"])
 
 
-def _controller_problems(scenario: Scenario, located: Located | None) -> list[Problem]:
-    spec = scenario.controller
+def controller_problems(spec: ControllerSpec, located: Located | None) -> list[Problem]:
+    """Problems of a controller section, found by building one controller from it."""
 
     def problem(path: tuple, msg: str, key: bool = False) -> Problem:
         return Problem(located.mark(path, key=key) if located else Mark(1, 1), path, msg)
 
-    known = learning.method_names()
-    if spec.method not in known:
-        return [problem(("controller", "method"),
-                        f"expected one of {', '.join(known)} (got {spec.method!r})")]
+    bad = _method_problem(spec.method)
+    if bad is not None:
+        return [problem(("controller", "method"), bad)]
     try:
         learning.make(spec.method, seed=0, decide_by_reward=spec.decide_by_reward, **spec.params)
     except learning.EcosimError as exc:
@@ -58,6 +72,10 @@ def _controller_problems(scenario: Scenario, located: Located | None) -> list[Pr
         return [problem(path, f"{text}", key=bool(named) and "unknown" in text)]
     except (TypeError, ValueError) as exc:  # a method whose Params raise plain errors
         return [problem(("controller", "params"), f"{spec.method}: {exc}")]
+    except Exception as exc:  # noqa: BLE001 - a user's controller failing to build
+        return [problem(("controller", "method"),
+                        f"{spec.method}: building one controller failed: "
+                        f"{type(exc).__name__}: {exc}")]
     return []
 
 
@@ -69,7 +87,7 @@ def check_controller(scenario: Scenario, *, filename: str | None = None,
         ScenarioError: naming ``controller.method`` or ``controller.params.<name>`` (with
             the file position when ``located`` is given).
     """
-    problems = _controller_problems(scenario, located)
+    problems = controller_problems(scenario.controller, located)
     if problems:
         if filename is None:
             raise ScenarioError([f"{format_path(p.path)}: {p.message}" for p in problems])

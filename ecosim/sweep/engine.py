@@ -198,6 +198,11 @@ def run_sweep(
     failed = 0
     if todo:
         client, cluster = _client(scheduler, workers, dashboard)
+        from ecosim.sweep.shipping import ship_to_workers
+
+        shipped = ship_to_workers(client, {spec.method for spec, _, _ in todo})
+        if shipped:
+            manifest.data["shipped_modules"] = shipped
         manifest.data["scheduler"] = scheduler or f"local ({len(client.scheduler_info()['workers'])} workers)"
         futures = {}
         try:

@@ -13,12 +13,13 @@ import itertools
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from collections.abc import Iterable
 from typing import Any
 
 from ecosim.errors import EcosimError, ScenarioError
 from ecosim.scenario.loader import load_model_text, read_text
 from ecosim.scenario.yamlpos import Located, Problem
-from ecosim.sweep.kinds import KindProblem, get_kind, kind_names, resolve
+from ecosim.sweep.kinds import KindProblem, deep_merge, get_kind, kind_names, resolve
 from ecosim.sweep.schema import Sweep
 
 __all__ = ["Plan", "RunSpec", "load_plan", "run_id"]
@@ -148,9 +149,17 @@ def _relocate(problem_path: tuple, where: tuple, sweep: Sweep, located: Located)
 
 
 def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | None = None,
-                   seeds: int | None = None, duration: float | None = None) -> Plan:
+                   seeds: int | None = None, duration: float | None = None,
+                   sets: Iterable[str] = ()) -> Plan:
     """Validate sweep YAML ``text`` and expand it (see :func:`load_plan`)."""
+    from ecosim.scenario import overrides as ov
+
+    cli_sets = ov.parse(sets)
     sweep, located = load_model_text(text, Sweep, filename=filename)
+    if cli_sets:  # --set: more overrides of every run's scenario, after the file's
+        sweep = sweep.model_copy(update={"overrides": deep_merge(
+            sweep.overrides, ov.to_nested(cli_sets))})
+    set_problems: list[str] = []
     if seeds is not None:  # a reduced sweep: the first ``seeds`` seeds of the file's
         if seeds < 1:
             raise ScenarioError([f"--seeds: expected at least 1 (got {seeds})"])
@@ -181,14 +190,13 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
     prepare = resolve(kind.prepare)
     runs: list[RunSpec] = []
     seen: dict[str, tuple] = {}
-    import learning
+    from ecosim.scenario import _method_problem
 
-    known = learning.method_names()
     for method, label, cell, fixed, where, cell_seeds in _cells(sweep, located, problems):
-        if method not in known:
+        bad = _method_problem(method)
+        if bad is not None:
             path = (*where, "method") if where[0] == "runs" else where
-            problems.append(_problem(located, path, f"expected one of {', '.join(known)} (got {method!r})",
-                                     key=where[0] == "methods"))
+            problems.append(_problem(located, path, bad, key=where[0] == "methods"))
             continue
         params = {**cell, **fixed}
         failed = False
@@ -198,6 +206,10 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
                                  duration=sweep.duration)
             except KindProblem as exc:
                 for path, msg in exc.problems:
+                    if cli_sets and any(tuple(path)[:len(o.path)] == o.path or
+                                        o.path[:len(path)] == tuple(path) for o in cli_sets):
+                        set_problems.append(ov.blame(cli_sets, tuple(path), msg))
+                        continue
                     target = _relocate(tuple(path), where, sweep, located)
                     if target[:1] == ("methods",) and cell:
                         named = [a for a in cell if repr(a) in msg]
@@ -225,18 +237,21 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
             runs.append(spec)
         if failed:
             continue
-    if problems:
+    if problems or set_problems:
         unique = {(p.mark.line, p.mark.col, p.message): p for p in problems}
         ordered = sorted(unique.values(), key=lambda p: (p.mark.line, p.mark.col))
-        raise ScenarioError([p.format(filename) for p in ordered])
+        raise ScenarioError([p.format(filename) for p in ordered] + list(dict.fromkeys(set_problems)))
     return Plan(sweep, None, text, runs)
 
 
-def load_plan(path: str | Path, *, seeds: int | None = None, duration: float | None = None) -> Plan:
+def load_plan(path: str | Path, *, seeds: int | None = None, duration: float | None = None,
+              sets: Iterable[str] = ()) -> Plan:
     """Read the sweep file ``path``, validate it and expand it into runs.
 
     ``seeds`` keeps only the first that many seeds of every cell, and ``duration``
     replaces the file's duration: a reduced version of a sweep, e.g. to time it.
+    ``sets`` are ``--set KEY.PATH=VALUE`` overrides of every run's scenario, applied
+    after the file's ``overrides:``.
 
     Raises:
         ScenarioError: every problem, one ``file:line:col: key: message`` line each
@@ -244,6 +259,6 @@ def load_plan(path: str | Path, *, seeds: int | None = None, duration: float | N
     """
     text = read_text(path)
     plan = plan_from_text(text, filename=str(path), base_dir=Path(path).parent, seeds=seeds,
-                          duration=duration)
+                          duration=duration, sets=sets)
     plan.path = Path(path)
     return plan
