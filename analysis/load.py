@@ -269,7 +269,10 @@ class RunSet:
         if not files:
             return pa.table({c: pa.array([], pa.string()) for c in ("run", "episode")})
         by_path = {p: (i, e) for i, e, p in files}
-        names = [n for n in dset.schema.names if columns is None or n in columns or n == "episode"]
+        # the run columns of schema-2 files (learning.records) come from the manifests here,
+        # as they do for older files, so that every run reads alike
+        names = [n for n in dset.schema.names if n not in RUN_COLUMNS
+                 and (columns is None or n in columns or n == "episode")]
         filt = None
         for f in self.filters:
             filt = f if filt is None else (filt & f)

@@ -10,7 +10,8 @@ It drives the controller through a few episodes of a small random problem whose 
 sets differ per state, and checks, in order:
 
 1. ``act(s, A(s))`` returns one of ``A(s)`` (compared by equality, any hashable labels);
-2. ``observe(s, a, r, s', pc=, t=, extra=)`` accepts every step;
+2. ``observe(s, a, r, s', pc=, t=, extra=)`` accepts every step, also when a greedy
+   query (``explore=False``) came between ``act`` and ``observe``;
 3. ``end_episode()`` returns a :class:`learning.Ethogram` with the core columns
    (:data:`learning.CORE_COLUMNS`), one row per action of A(s) for each step, the chosen
    action marked ``d = 1``, the rewards in ``r``, the ``extra`` columns kept;
@@ -91,8 +92,12 @@ def _episode(ctl: Controller, rng: np.random.Generator, problem: dict, steps: in
     for k in range(steps):
         acts = problem[s]
         a = _act(ctl, s, acts)
+        if k % 4 == 1:  # a greedy query between act and observe leaves the step alone
+            other = states[(states.index(s) + 1) % len(states)]
+            _act(ctl, other, problem[other], explore=False)
         s2 = states[int(rng.integers(len(states)))]
-        r = float(acts.index(a) == 0) + float(rng.normal(0.0, 0.1))
+        best = states.index(s) % len(acts)  # the best action differs from state to state
+        r = float(acts.index(a) == best) + float(rng.normal(0.0, 0.1))
         try:
             ctl.observe(s, a, r, s2, pc=k % 3, t=t0 + 0.2 * k, extra={"size": 2 + k % 3})
         except TypeError as exc:
@@ -100,6 +105,11 @@ def _episode(ctl: Controller, rng: np.random.Generator, problem: dict, steps: in
                         f"{exc}", "define `def observe(self, state, action, reward, next_state, "
                         "*, pc=None, t=None, extra=None)` and pass pc/t/extra to "
                         "self.ethogram.record(...)") from None
+        except Exception as exc:  # noqa: BLE001
+            raise _fail("observe", f"observe({s!r}, {a!r}, ...) raised {type(exc).__name__}: "
+                        f"{exc}", "observe must accept the action act() returned for this "
+                        "state, also when act(..., explore=False) was called in between "
+                        "(remember what observe needs only when explore is True)") from None
         log.append((s, a, r, tuple(acts)))
         s = s2
     return log, s
@@ -110,6 +120,10 @@ def _check_ethogram(eth: Any, log: list[tuple], decide_by_reward: bool) -> None:
         raise _fail("end_episode", f"end_episode() returned {type(eth).__name__}, not a "
                     "learning.Ethogram", "return self.ethogram.finish() (after your episodic "
                     "learning)")
+    if len(eth) == 0 and log:
+        raise _fail("end_episode", f"the ethogram is empty after {len(log)} steps",
+                    "call self.ethogram.record(t, s, pc, actions, chosen, p, q, r, r_ref, "
+                    "extra) once in every observe()")
     missing = [c for c in CORE_COLUMNS if c not in eth]
     if missing:
         raise _fail("end_episode", f"the ethogram lacks the core column(s) {', '.join(missing)}",
@@ -175,6 +189,10 @@ def _check_knowledge(ctl: Controller, problem: dict, rng: np.random.Generator,
     if type(twin) is not type(ctl) or not _same(twin.knowledge(), learned):
         raise _fail("copy", "the copy does not know what the original knows",
                     f"list every learned attribute in `{name}.knowledge_fields`")
+    for s, acts in problem.items():
+        if not _same(twin.act(s, acts, explore=False), ctl.act(s, acts, explore=False)):
+            raise _fail("copy", f"the copy acts differently from the original in state {s!r}",
+                        f"list every learned attribute in `{name}.knowledge_fields`")
     _episode(twin, rng, problem, steps, 0.0, next(iter(problem)))
     twin.end_episode()
     if not _same(ctl.knowledge(), learned):

@@ -64,12 +64,36 @@ def check_range(
     return v
 
 
+_SIMPLE_TYPES: dict[str, tuple[type, ...]] = {
+    "float": (int, float, np.integer, np.floating), "int": (int, np.integer), "bool": (bool,),
+    "str": (str,),
+}
+
+
+def kind_article(kind: str) -> str:
+    """How a message names a value of the simple type ``kind``."""
+    return {"float": "a number", "int": "an integer", "bool": "true or false",
+            "str": "a string"}[kind]
+
+
 @dataclasses.dataclass(frozen=True)
 class Params:
     """Base of every method's hyperparameter dataclass (one docstring line per field)."""
 
     def __post_init__(self) -> None:
-        self.validate()
+        self.validate()  # the method's own checks first: their messages give the range
+        self._check_types()
+
+    def _check_types(self) -> None:
+        """Fields annotated ``float``, ``int``, ``bool`` or ``str`` must hold one (a user's
+        Params get this check for free; ``float`` accepts an integer)."""
+        for f in dataclasses.fields(self):
+            kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+            want = _SIMPLE_TYPES.get(kind)
+            v = getattr(self, f.name)
+            if want is None or (isinstance(v, want) and not (isinstance(v, bool) and kind != "bool")):
+                continue
+            raise ParameterError(f"{f.name!r} must be {kind_article(kind)} (got {v!r})")
 
     def validate(self) -> None:
         """Raise :class:`ParameterError` for any out-of-range field."""

@@ -8,9 +8,11 @@ run killed half-way, never sees a half-written file.
 Layout of a run directory::
 
     RUN/
-      manifest.json          scenario, seed, versions, start/end, status, counts
+      manifest.json          scenario, seed, versions, start/end, status, counts,
+                             ethogram_schema
       ethograms/
-        episode-000000.parquet   one file per episode, all agents, an ``agent`` column
+        episode-000000.parquet   one file per episode, all agents, an ``agent`` column;
+                                 every row also has run, scenario, method, seed
       trajectories.parquet   (ecosystem) sampled positions
 """
 
@@ -26,6 +28,7 @@ from importlib import metadata as _md
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -33,8 +36,10 @@ from learning.ethogram import Ethogram
 
 __all__ = [
     "ETHOGRAM_DIR",
+    "ETHOGRAM_SCHEMA",
     "MANIFEST",
     "Manifest",
+    "RUN_COLUMNS",
     "atomic_write_bytes",
     "atomic_write_table",
     "ethogram_path",
@@ -42,10 +47,17 @@ __all__ = [
     "new_run_dir",
     "package_versions",
     "read_manifest",
+    "with_run_columns",
     "write_ethogram",
 ]
 
 ETHOGRAM_DIR = "ethograms"
+#: Version of the ethogram file layout, in each file's metadata and in the manifest.
+#: 1: the ethogram columns only (method, seed in the metadata); 2: every row also carries
+#: the dictionary-encoded ``run``, ``scenario``, ``method`` and ``seed`` columns.
+ETHOGRAM_SCHEMA = 2
+#: Columns every ethogram row carries since schema 2, in front of the ethogram's own.
+RUN_COLUMNS = ("run", "scenario", "method", "seed")
 MANIFEST = "manifest.json"
 STATUSES = ("running", "complete", "interrupted", "failed")
 _VERSION_PACKAGES = (
@@ -107,17 +119,48 @@ def ethogram_path(run_dir: str | Path, episode: int) -> Path:
     return Path(run_dir) / ETHOGRAM_DIR / f"episode-{episode:06d}.parquet"
 
 
+def with_run_columns(table: pa.Table, *, run: str, scenario: Any, method: Any,
+                     seed: Any) -> pa.Table:
+    """``table`` with the :data:`RUN_COLUMNS` in front, each one dictionary-encoded.
+
+    Every row of a run carries the same four values, so each column is one dictionary
+    entry plus int32 indices (and Parquet stores it as a run of one value): a query engine
+    can group files of many runs (``select method, seed, avg(r) from
+    'runs/*/ethograms/*.parquet' group by all``) without reading file names or metadata.
+    Columns of those names already in ``table`` are replaced.
+    """
+    n = table.num_rows
+    idx = pa.array(np.zeros(n, dtype=np.int32))
+    values = {"run": pa.array([str(run)], pa.string()),
+              "scenario": pa.array([None if scenario is None else str(scenario)], pa.string()),
+              "method": pa.array([None if method is None else str(method)], pa.string()),
+              "seed": pa.array([None if seed is None else int(seed)], pa.int64())}
+    for name in RUN_COLUMNS:
+        if name in table.column_names:
+            table = table.remove_column(table.column_names.index(name))
+    for pos, name in enumerate(RUN_COLUMNS):
+        table = table.add_column(pos, name, pa.DictionaryArray.from_arrays(idx, values[name]))
+    return table
+
+
 def write_ethogram(
     run_dir: str | Path, episode: int, ethogram: Ethogram | pa.Table, metadata: Mapping[str, Any]
 ) -> Path:
     """Write one episode's ethogram (all agents stacked) atomically; return its path.
 
-    ``metadata`` should carry at least ``scenario``, ``seed``, ``method`` and ``params``.
+    ``metadata`` should carry at least ``scenario``, ``seed``, ``method`` and ``params``;
+    the rows get the :data:`RUN_COLUMNS` (``run`` is the run directory's name unless
+    ``metadata["run"]`` says otherwise) and the file's metadata the
+    :data:`ETHOGRAM_SCHEMA` version.
     """
     path = ethogram_path(run_dir, episode)
     path.parent.mkdir(parents=True, exist_ok=True)
     table = ethogram.to_arrow() if isinstance(ethogram, Ethogram) else ethogram
-    atomic_write_table(path, table, {"episode": episode, **metadata})
+    table = with_run_columns(table, run=metadata.get("run", Path(run_dir).name),
+                             scenario=metadata.get("scenario"), method=metadata.get("method"),
+                             seed=metadata.get("seed"))
+    atomic_write_table(path, table, {"episode": episode, **metadata,
+                                     "schema_version": ETHOGRAM_SCHEMA})
     return path
 
 
@@ -181,6 +224,7 @@ class Manifest:
             "started": _now(),
             "ended": None,
             "versions": package_versions(),
+            "ethogram_schema": ETHOGRAM_SCHEMA,
             "counts": {},
         }
         self.data.update(fields)

@@ -34,7 +34,7 @@ def _fmt(v: Any) -> str:
 def run_id(method: str, cell: dict[str, Any], seed: int) -> str:
     """The run's directory name: ``irc-beta0.1-alpha0.9-s003``."""
     parts = [method] + [f"{k}{_fmt(v)}" for k, v in cell.items()] + [f"s{seed:03d}"]
-    return "-".join(p.replace("/", "_").replace(" ", "_") for p in parts)
+    return "-".join(p.replace("/", "_").replace(" ", "_").replace(":", ".") for p in parts)
 
 
 @dataclass

@@ -75,33 +75,8 @@ def test_gradient_bandit_finds_the_best_arm() -> None:
     assert _train(ctl, b, 1000) == pytest.approx(b.optimal_return())
 
 
-@pytest.mark.parametrize("name", BASELINES)
-def test_greedy_evaluation_is_pure(name: str) -> None:
-    """explore=False: same action twice, no ethogram row, knowledge and RNG untouched."""
-    m = DynaMaze()
-    ctl = learning.make(name, seed=6)
-    rng = np.random.default_rng(0)
-    for _ in range(3):
-        run_episode(ctl, m, rng, max_steps=30)
-    a = ctl.act((2, 0), m.actions((2, 0)))  # mid-episode, with an act pending
-    before = (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._ui, len(ctl.ethogram))
-    picks = [ctl.act(s, m.actions(s), explore=False) for s in m.states() for _ in range(2)]
-    assert picks[::2] == picks[1::2]
-    assert before == (ctl.knowledge(), ctl.rng.bit_generator.state, ctl._ui, len(ctl.ethogram))
-    ctl.observe((2, 0), a, 0.0, (1, 0))  # the pending act is still the one observed
-    assert len(ctl.ethogram) == 1
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_knowledge_survives_save_and_load(name: str, tmp_path) -> None:
-    """A saved and reloaded baseline has the same greedy policy as the original and its copy."""
-    c = SlipperyCliff()
-    ctl = learning.make(name, seed=7)
-    _train(ctl, c, 30)
-    ctl.save(tmp_path / "ckpt.pkl")
-    back = learning.Controller.load(tmp_path / "ckpt.pkl")
-    assert type(back) is type(ctl) and back.params == ctl.params
-    assert greedy_policy(back, c) == greedy_policy(ctl, c) == greedy_policy(ctl.copy(), c)
+# explore=False purity (also between act and observe) and save/load/copy round trips are
+# checked for every baseline by learning.check_controller (tests/learning/test_method_protocol.py).
 
 
 @pytest.mark.parametrize(

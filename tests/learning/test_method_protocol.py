@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import learning
-from learning.controller import Controller
 
 SEVEN = ["irc", "rcrc", "ac", "acrc", "mc", "toe", "eoe"]
 STATES = list(range(6))
@@ -40,24 +39,16 @@ def finite_values(obj) -> list[float]:
     return out
 
 
+@pytest.mark.parametrize("name", learning.method_names())
+def test_keeps_the_protocol(name):
+    """The shipped checker passes for every method: act in A(s), observe, the ethogram's
+    core columns, explore=False greedy and pure, copy/save/load round trips."""
+    learning.check_controller(learning.make(name, seed=1))
+
+
 @pytest.mark.parametrize("name", SEVEN)
 class TestEvaluationMode:
-    """act(..., explore=False) is the greedy action of the estimation policy, and pure."""
-
-    def test_pure(self, name):
-        """Two calls in a row give the same action; nothing is recorded or learned."""
-        ctl = train(learning.make(name, seed=1))
-        ctl.act(2, ACTIONS)
-        ctl.observe(2, 1, 1.0, 3)
-        before = ctl.knowledge()
-        steps = len(ctl.ethogram)
-        state = ctl.rng.bit_generator.state
-        a1 = ctl.act(4, ACTIONS, explore=False)
-        a2 = ctl.act(4, ACTIONS, explore=False)
-        assert a1 == a2
-        assert len(ctl.ethogram) == steps
-        assert ctl.knowledge() == before
-        assert ctl.rng.bit_generator.state == state
+    """What the checker cannot know: which action is greedy for each method."""
 
     def test_greedy_action(self, name):
         """The action is argmax p(s, ·) (IRC/RCRC/AC/ACRC) or π(s) (MC/TOE/EOE)."""
@@ -78,34 +69,12 @@ class TestEvaluationMode:
 
 
 @pytest.mark.parametrize("name", SEVEN)
-class TestKnowledge:
-    """copy, save and load carry everything learned."""
-
-    def test_checkpoint_round_trip(self, name, tmp_path):
-        """A real checkpoint file restores the method, parameters and knowledge."""
-        ctl = train(learning.make(name, seed=4))
-        path = tmp_path / f"{name}.ckpt"
-        ctl.save(path)
-        back = Controller.load(path, rng=np.random.default_rng(9))
-        assert type(back) is type(ctl) and back.params == ctl.params
-        assert back.knowledge() == ctl.knowledge()
-        assert back.ethogram.episode == ctl.ethogram.episode
-        for s in STATES:
-            assert back.act(s, ACTIONS, explore=False) == ctl.act(s, ACTIONS, explore=False)
-
-    def test_copy_is_independent(self, name):
-        """A copy knows the same, then learns on its own."""
-        ctl = train(learning.make(name, seed=5))
-        twin = ctl.copy()
-        assert twin.knowledge() == ctl.knowledge()
-        train(twin, episodes=2, seed=8)
-        assert twin.knowledge() != ctl.knowledge()
-        assert len(ctl.knowledge()) == len(type(ctl).knowledge_fields)
-
-    def test_knowledge_is_not_empty(self, name):
-        """After training the knowledge holds learned values."""
-        ctl = train(learning.make(name, seed=6))
-        assert any(v != 0 for v in finite_values(ctl.knowledge()))
+def test_knowledge_is_not_empty(name):
+    """After training the knowledge holds learned values (and the copy changes on its own)."""
+    ctl = train(learning.make(name, seed=6))
+    assert any(v != 0 for v in finite_values(ctl.knowledge()))
+    twin = train(ctl.copy(), episodes=2, seed=8)
+    assert twin.knowledge() != ctl.knowledge()
 
 
 @pytest.mark.parametrize("name", SEVEN)
@@ -155,25 +124,6 @@ def test_ethogram_columns(name):
     else:
         assert eth["p"].tolist() == [ctl.p.get(("s", b), 0.0) for b in ACTIONS]
     assert np.isnan(eth["r_ref"]).all() == (name in ("ac", "mc"))
-
-
-@pytest.mark.parametrize("name", SEVEN)
-def test_available_actions_may_differ_per_state(name):
-    """A(s) changes from state to state; the greedy action is always one of A(s)."""
-    ctl = learning.make(name, seed=9)
-    rng = np.random.default_rng(1)
-    sets = {0: ("a", "b"), 1: ("b", "c", "d"), 2: ("e",)}
-    s = 0
-    for step in range(300):
-        a = ctl.act(s, sets[s])
-        assert a in sets[s]
-        s2 = int(rng.integers(3))
-        ctl.observe(s, a, float(a == "c"), s2)
-        s = s2
-        if step % 30 == 29:
-            ctl.end_episode()
-    for s, acts in sets.items():
-        assert ctl.act(s, acts, explore=False) in acts
 
 
 @pytest.mark.parametrize("name", SEVEN)
