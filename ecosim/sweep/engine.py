@@ -212,7 +212,9 @@ def run_sweep(
                 task = bar.add_task(plan.sweep.name, total=len(todo), done=0, failed=0, left=len(todo))
                 for spec, entry, task_dir in todo:
                     key = f"{spec.run_id}-{uuid.uuid4().hex[:8]}"
-                    fut = client.submit(execute_task, spec.to_dict(), str(task_dir), key=key, pure=False)
+                    # absolute: a remote worker's working directory is not ours
+                    fut = client.submit(execute_task, spec.to_dict(), str(task_dir.resolve()),
+                                        key=key, pure=False)
                     futures[fut] = entry
                     entry["status"] = "queued"  # submitted; the cluster decides when it runs
                 manifest.write(force=True)
