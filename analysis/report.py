@@ -202,8 +202,13 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
         for metric, numbers in fam.figures.items():
             num = None if testbed is None or fam.name == "other" else numbers[testbed]
             name = f"fig{num}-{metric}.png" if num else f"{fam.name}-{metric}.png"
-            heading = (f"Fig. {num}" if num else f"{fam.name.upper()} methods") + \
-                f": {METRICS[metric]} ({', '.join(m.upper() for m in methods)})"
+            who = ", ".join(m.upper() for m in methods)
+            if num:
+                heading = f"Fig. {num}: {METRICS[metric]} ({who})"
+            elif fam.name == "other":  # methods of no thesis figure (a single run, a user's)
+                heading = f"{who}: {METRICS[metric]}"
+            else:
+                heading = f"{fam.name.upper()} methods: {METRICS[metric]} ({who})"
             fam_panels = [Panel(p.coords, p.metrics[p.metrics["method"].astype(str).isin(methods)])
                           for p in panels]
             fam_panels = [p for p in fam_panels if len(p.metrics)]

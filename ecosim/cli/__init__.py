@@ -9,6 +9,7 @@ status 2, never as a traceback.
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -18,12 +19,22 @@ from learning.errors import EcosimError
 
 __all__ = ["app", "main"]
 
+
+
+def rich_help() -> bool:
+    """Rich help (panels in box drawing, colours) only on a terminal: piped, redirected or
+    under ``TERM=dumb`` the help is plain text; ``NO_COLOR`` (https://no-color.org) turns
+    the colours off on a terminal too (rich honours it)."""
+    return sys.stdout.isatty() and os.environ.get("TERM") != "dumb"
+
+
 app = typer.Typer(
     name="ecosim",
     help="Swarm-robotics reinforcement learning testbeds (Henry's thesis): run, track, sweep, report.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode="rich" if rich_help() else None,
 )
 
 

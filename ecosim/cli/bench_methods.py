@@ -3,7 +3,7 @@
 Runs each method registered in ``learning.make`` (the thesis's seven, the textbook
 baselines, ``random``) on the problem suite of ``learning.problems``, several seeds each,
 evaluating the greedy policy exactly at evenly spaced episodes (``learning.problems.compare``).
-Writes to ``--out``:
+Writes to ``--out`` (default ``runs/bench-methods``, beside the other commands' output):
 
 ``summary.md``      one Markdown table per problem (mean greedy return ± 95% interval,
                     normalised score, seeds at and near the optimum, decisions per second)
@@ -129,9 +129,11 @@ def bench_methods(
         help="Training episodes on every problem (default: per problem, see learning.problems.compare.EPISODES).",
         min=1)] = None,
     evals: Annotated[int | None, typer.Option(help="Greedy evaluations per run (default 20; --quick 4).", min=1)] = None,
-    out: Annotated[Path, typer.Option(help="Directory for summary.md, summary.csv, curves.csv, <problem>.png.")] = Path("bench-methods"),
+    out: Annotated[Path, typer.Option(help="Directory for summary.md, summary.csv, curves.csv, <problem>.png.")] = Path("runs/bench-methods"),
     quick: Annotated[bool, typer.Option(
         "--quick", help=f"A smoke run: {QUICK_SEEDS} seeds, 1/{QUICK_DIVISOR} of the episodes, {QUICK_EVALS} evaluations.")] = False,
+    quiet: Annotated[bool, typer.Option(
+        "--quiet", "-q", help="No progress bar or progress lines (the final summary line stays).")] = False,
 ) -> None:
     """Compare every learning method on small problems with exactly computed optima."""
     problem_list = _split(problems) or list(SUITE)
@@ -153,7 +155,7 @@ def bench_methods(
     out.mkdir(parents=True, exist_ok=True)
 
     total = len(problem_list) * len(method_list) * n_seeds
-    bar, update = _progress(total)
+    bar, update = (None, None) if quiet else _progress(total)
     t0 = time.perf_counter()
     if bar is not None:
         with bar:
