@@ -60,7 +60,7 @@ def _run_storm(tmp_path: Path, seed: int, name: str) -> pd.DataFrame:
     sc = override(load(ROOT / "scenarios" / "storm.yaml"), seed=seed, duration=12.0)
     result = Run(sc, out=tmp_path / name).execute()
     assert result.status == "complete", result.reason
-    return _ethograms(result.run_dir)
+    return _ethograms(result.run_dir).drop(columns="run")  # `run` names the run directory
 
 
 def test_same_seed_same_ethograms_different_seed_differs(tmp_path: Path) -> None:

@@ -189,6 +189,8 @@ def test_inline_writer_writes_the_same_files(tmp_path: Path) -> None:
     fb = sorted((b.run_dir / "ethograms").glob("*.parquet"))
     assert [f.name for f in fa] == [f.name for f in fb] and fa
     for x, y in zip(fa, fb):
-        pd.testing.assert_frame_equal(pd.read_parquet(x), pd.read_parquet(y))
+        # every column but `run`, the run directory's name
+        pd.testing.assert_frame_equal(pd.read_parquet(x).drop(columns="run"),
+                                      pd.read_parquet(y).drop(columns="run"))
     pd.testing.assert_frame_equal(pd.read_parquet(a.run_dir / "trajectories.parquet"),
                                   pd.read_parquet(b.run_dir / "trajectories.parquet"))

@@ -50,8 +50,8 @@ def test_same_seed_same_run(tmp_path: Path) -> None:
     a = run_tracker({"method": "random"}, tmp_path / "a", duration=6, seed=11)
     b = run_tracker({"method": "random"}, tmp_path / "b", duration=6, seed=11)
     c = run_tracker({"method": "random"}, tmp_path / "c", duration=6, seed=12)
-    ta = pq.read_table(_episodes(tmp_path / "a")[0]).to_pandas()
-    tb = pq.read_table(_episodes(tmp_path / "b")[0]).to_pandas()
+    ta = pq.read_table(_episodes(tmp_path / "a")[0]).to_pandas().drop(columns="run")
+    tb = pq.read_table(_episodes(tmp_path / "b")[0]).to_pandas().drop(columns="run")
     pd.testing.assert_frame_equal(ta, tb)
     assert a["mean_reward"] == b["mean_reward"]
     assert c["mean_reward"] != a["mean_reward"]
