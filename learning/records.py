@@ -130,16 +130,21 @@ def with_run_columns(table: pa.Table, *, run: str, scenario: Any, method: Any,
     Columns of those names already in ``table`` are replaced.
     """
     n = table.num_rows
-    idx = pa.array(np.zeros(n, dtype=np.int32))
-    values = {"run": pa.array([str(run)], pa.string()),
-              "scenario": pa.array([None if scenario is None else str(scenario)], pa.string()),
-              "method": pa.array([None if method is None else str(method)], pa.string()),
-              "seed": pa.array([None if seed is None else int(seed)], pa.int64())}
+    given = {"run": (str(run), pa.string()),
+             "scenario": (None if scenario is None else str(scenario), pa.string()),
+             "method": (None if method is None else str(method), pa.string()),
+             "seed": (None if seed is None else int(seed), pa.int64())}
     for name in RUN_COLUMNS:
         if name in table.column_names:
             table = table.remove_column(table.column_names.index(name))
     for pos, name in enumerate(RUN_COLUMNS):
-        table = table.add_column(pos, name, pa.DictionaryArray.from_arrays(idx, values[name]))
+        value, kind = given[name]
+        if value is None:  # unknown (a writer that gives no such metadata): null rows
+            col = pa.DictionaryArray.from_arrays(pa.nulls(n, pa.int32()), pa.array([], kind))
+        else:
+            col = pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, np.int32)),
+                                                 pa.array([value], kind))
+        table = table.add_column(pos, name, col)
     return table
 
 

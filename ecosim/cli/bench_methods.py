@@ -25,6 +25,7 @@ import pandas as pd
 import typer
 
 import learning
+from ecosim import usercode
 from learning.baselines import BASELINES
 from learning.errors import ParameterError
 from learning.problems import SUITE, make_problem
@@ -139,6 +140,7 @@ def bench_methods(
     problem_list = _split(problems) or list(SUITE)
     for p in problem_list:
         make_problem(p)  # UnknownProblemError (exit 2) before any work
+    usercode.add_search_paths()  # a user's module:Class in the current folder
     method_list = _split(methods) or cmp.default_methods()
     for m in method_list:
         learning.method_class(m)

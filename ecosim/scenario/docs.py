@@ -1,6 +1,6 @@
 """``docs/scenarios.md``, generated from the schema so the reference never drifts.
 
-Regenerate with ``ecosim docs`` (hidden command) or ``python -m ecosim.scenario.docs``; a
+Regenerate with ``ecosim docs`` or ``python -m ecosim.scenario.docs``; a
 test fails when the committed file differs from :func:`render_markdown`.
 """
 
@@ -39,7 +39,10 @@ storms: {rate: 0.02}
 controller: {method: irc, params: {beta: 0.1, alpha: 0.1}}
 ```
 
-Check a file with `ecosim validate FILE`; run it with `ecosim run FILE`. Problems are
+Check a file with `ecosim validate FILE` (`--print` shows it resolved, with every default);
+run it with `ecosim run FILE`. Any key can be overridden on the command line with
+`--set KEY.PATH=VALUE` (repeatable, value parsed as YAML: `--set bots.count=20`,
+`--set adversaries.0.speed=2`), on `run`, `validate`, `sweep` and `track`. Problems are
 reported as `file:line:col: key.path: what was expected (got what)`, all at once; unknown
 keys are refused (with a "did you mean"), duplicate keys too. Values are checked
 strictly: `count: "5"` or `duration: true` are refused, integers are accepted where a
