@@ -76,6 +76,11 @@ def prepare(
     try:
         scenario, located = load_model_text(text, Scenario, filename=str(file), strict=True)
     except ScenarioError as exc:  # also report the sections checked after the schema
+        if method is not None:
+            try:
+                check_method(method, where="--method")
+            except ScenarioError as bad:
+                problems += bad.problems
         raise ScenarioError([*exc.problems, *_section_problems(text, str(file)),
                              *problems]) from None
     try:

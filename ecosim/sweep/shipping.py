@@ -14,6 +14,7 @@ import importlib.util
 import os
 import sys
 import sysconfig
+from importlib import metadata as _md
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -37,26 +38,30 @@ def module_files(references: Iterable[str]) -> dict[str, bytes]:
     """
     files: dict[str, bytes] = {}
     installed = _installed_roots()
+    distributed = _md.packages_distributions()  # top-level names of installed packages
     for ref in references:
         if ":" not in ref:
             continue
         top = ref.partition(":")[0].split(".")[0]
+        if top in distributed or top in sys.builtin_module_names:
+            continue  # installed (editable installs too): the workers must have it as well
         try:
             spec = importlib.util.find_spec(top)
         except (ImportError, ValueError):
             continue
-        if spec is None or not spec.origin or spec.origin in ("built-in", "frozen"):
+        if spec is None:
             continue
-        origin = Path(spec.origin).resolve()
-        if any(root in origin.parents for root in installed):
-            continue
-        if spec.submodule_search_locations:  # a package: every .py file below it
-            pkg = origin.parent
+        if spec.submodule_search_locations:  # a package (or a namespace package): its .py files
+            pkg = Path(next(iter(spec.submodule_search_locations))).resolve()
+            if any(root == pkg or root in pkg.parents for root in installed):
+                continue
             for path in sorted(pkg.rglob("*.py")):
                 if "__pycache__" not in path.parts:
                     files[path.relative_to(pkg.parent).as_posix()] = path.read_bytes()
-        elif origin.suffix == ".py":
-            files[origin.name] = origin.read_bytes()
+        elif spec.origin and spec.origin.endswith(".py"):
+            origin = Path(spec.origin).resolve()
+            if not any(root in origin.parents for root in installed):
+                files[origin.name] = origin.read_bytes()
     return files
 
 

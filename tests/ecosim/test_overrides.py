@@ -102,6 +102,9 @@ def test_validate_reports_file_and_method_problems_together(tmp_path: Path) -> N
     assert lines[1].startswith("bad.yaml:2:22: controller.method: expected one of ")
     assert lines[2] == "--set bots.cout=1: unknown key 'cout' (did you mean 'count'?)"
     assert lines[3] == "error: bad.yaml: 3 problems; nothing was run"
+    proc = ecosim("validate", "bad.yaml", "--method", "nope", cwd=tmp_path)
+    assert proc.returncode == 2 and "--method: expected one of " in proc.stderr
+    assert len(proc.stderr.splitlines()) == 4  # bots.count, controller.method, --method, summary
 
 
 @pytest.mark.slow
