@@ -29,11 +29,12 @@ __all__ = [
     "load_model",
     "load_model_text",
     "loads",
+    "method_problem",
     "override",
 ]
 
 
-def _method_problem(name: str) -> str | None:
+def method_problem(name: str) -> str | None:
     """Why ``learning.make`` cannot build method ``name`` (None if it can)."""
     if name in learning.method_names():
         return None
@@ -49,7 +50,7 @@ def _method_problem(name: str) -> str | None:
 
 def check_method(name: str, *, where: str = "controller.method") -> None:
     """Refuse a method name ``learning.make`` does not know, listing the known ones."""
-    problem = _method_problem(name)
+    problem = method_problem(name)
     if problem is not None:
         raise ScenarioError([f"{where}: {problem}"])
 
@@ -60,7 +61,7 @@ def controller_problems(spec: ControllerSpec, located: Located | None) -> list[P
     def problem(path: tuple, msg: str, key: bool = False) -> Problem:
         return Problem(located.mark(path, key=key) if located else Mark(1, 1), path, msg)
 
-    bad = _method_problem(spec.method)
+    bad = method_problem(spec.method)
     if bad is not None:
         return [problem(("controller", "method"), bad)]
     try:

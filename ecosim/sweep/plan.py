@@ -190,10 +190,10 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
     prepare = resolve(kind.prepare)
     runs: list[RunSpec] = []
     seen: dict[str, tuple] = {}
-    from ecosim.scenario import _method_problem
+    from ecosim.scenario import method_problem
 
     for method, label, cell, fixed, where, cell_seeds in _cells(sweep, located, problems):
-        bad = _method_problem(method)
+        bad = method_problem(method)
         if bad is not None:
             path = (*where, "method") if where[0] == "runs" else where
             problems.append(_problem(located, path, bad, key=where[0] == "methods"))
