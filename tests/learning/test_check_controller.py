@@ -7,6 +7,7 @@ import runpy
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import learning
@@ -56,8 +57,9 @@ class ForgetsPendingStep(Broken):
 
 class WrongChosen(Broken):
     def observe(self, state, action, reward, next_state, *, pc=None, t=None, extra=None):
-        self.ethogram.record(t, state, pc, self.offered, 0, [0.0] * len(self.offered), None,
-                             reward, math.nan, extra)
+        wrong = (self.offered.index(action) + 1) % len(self.offered)  # the next one of A(s)
+        self.ethogram.record(t, state, pc, self.offered, wrong, [0.0] * len(self.offered),
+                             None, reward, math.nan, extra)
 
 
 class ForgetsKnowledge(Broken):
@@ -83,7 +85,7 @@ class DropsExtra(Broken):
 def test_each_broken_rule_is_named_with_a_fix(cls, message):
     """The first broken rule raises ControllerCheckError: what is wrong and the fix."""
     with pytest.raises(learning.ControllerCheckError, match=message) as info:
-        learning.check_controller(cls())
+        learning.check_controller(cls(rng=np.random.default_rng(0)))
     assert "Fix: " in str(info.value)
 
 
