@@ -13,12 +13,14 @@ import dataclasses
 from collections.abc import Hashable
 from typing import Any
 
-from learning.controller import Params, register
+from learning.controller import register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
     PreferenceController,
+    PreferenceParams,
     RoughReference,
+    check_absent,
     check_attributes,
     check_reference,
     unit_interval,
@@ -28,7 +30,7 @@ __all__ = ["AC", "ACRC", "ACParams", "ACRCParams"]
 
 
 @dataclasses.dataclass(frozen=True)
-class ACParams(Params):
+class ACParams(PreferenceParams):
     """Hyperparameters of the actor-critic method (Alg. 4)."""
 
     beta: float = 0.1
@@ -37,6 +39,7 @@ class ACParams(Params):
     """Discount rate γ in [0, 1] (Eq. 27)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("gamma", self.gamma, open_low=False)
 
@@ -46,7 +49,7 @@ class AC(PreferenceController):
     """Actor-critic (Alg. 4).
 
     Knowledge: ``p`` (preferences), ``V`` (critic, mean immediate reward per state) and
-    ``count`` (Count(s)).  Ethogram: ``p`` the preferences after the step, ``q`` NaN (no
+    ``count`` (Count(s)).  Ethogram: ``p`` the preferences at decision time (``record_p``), ``q`` NaN (no
     action-value estimate), ``r_ref`` NaN (no reference reward).
     """
 
@@ -78,7 +81,7 @@ class AC(PreferenceController):
 
 
 @dataclasses.dataclass(frozen=True)
-class ACRCParams(Params):
+class ACRCParams(PreferenceParams):
     """Hyperparameters of the rough coverage actor-critic method (Alg. 5)."""
 
     beta: float = 0.1
@@ -89,11 +92,17 @@ class ACRCParams(Params):
     """``"action"``: Eq. 26 over the judged action's blocks (§12.1); ``"overall"``: all blocks."""
     attributes: tuple[str, ...] = DEFAULT_ATTRIBUTES
     """Condition attributes B (ethogram columns) of the approximation space (§3.2)."""
+    absent: str = "keep"
+    """r̄ of an action absent from the last episode's ethogram (the thesis is silent):
+    ``"keep"`` its previous value (0 if never seen), ``"overall"`` that episode's overall
+    Eq. 26 value (docs/learning.md)."""
 
     def validate(self) -> None:
+        super().validate()
         unit_interval("beta", self.beta, open_low=True)
         unit_interval("gamma", self.gamma, open_low=False)
         check_reference(self.reference)
+        check_absent(self.absent)
         check_attributes(self.attributes)
         object.__setattr__(self, "attributes", tuple(self.attributes))  # lists from YAML
 
@@ -116,7 +125,7 @@ class ACRC(RoughReference, AC):
 
     def _update(self, s: Hashable, a: Hashable, r: float, s_next: Hashable, p_sa: float):
         delta = self._delta(s, r, s_next)  # Alg. 5: Count, V(s) and Eq. 27 as Alg. 4
-        r_bar = self.r_bar_a.get(a, 0.0) if self._by_action else self.r_bar
+        r_bar = self.reference(a)
         p_sa = p_sa + self._beta * (delta - r_bar)  # Eq. 29: p <- p + beta [delta - r_bar]
         self.p[(s, a)] = p_sa
         return p_sa, r_bar
