@@ -60,6 +60,7 @@ def swarms(sim: Simulation) -> pd.DataFrame:
     """One row per swarm alive now: ``swarm`` id, ``size``, ``leader`` (bot id), the mean
     ``x``, ``y`` and ``charge`` of its members, ``formed`` (s) and the ``method``."""
     b = sim.bots
+    method = sim.scenario.controller.method  # every swarm learns with the scenario's method
     rows = []
     for sw in sim.registry.swarms.values():
         m = np.asarray(sw.members, np.int64)
@@ -68,7 +69,7 @@ def swarms(sim: Simulation) -> pd.DataFrame:
             "x": float(b.x[m].mean()) if len(m) else np.nan,
             "y": float(b.y[m].mean()) if len(m) else np.nan,
             "charge": float(b.charge[m].mean()) if len(m) else np.nan,
-            "formed": float(sw.formed), "method": getattr(sw.ctl, "name", ""),
+            "formed": float(sw.formed), "method": method,
         })
     cols = ["swarm", "size", "leader", "x", "y", "charge", "formed", "method"]
     return pd.DataFrame(rows, columns=cols)
