@@ -27,4 +27,4 @@ def report(
 
 def register(app: typer.Typer) -> None:
     """Add the ``report`` command to the CLI."""
-    app.command("report")(report)
+    app.command("report", short_help="Draw the §14 figures (PNG) and write report.md.")(report)
