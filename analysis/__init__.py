@@ -13,7 +13,7 @@ Only ``learning`` is imported from the project (and ``learning.roughsets`` for t
 rough-set views); the rest is numpy, pandas, pyarrow, scipy and matplotlib.
 """
 
-from analysis.load import AnalysisError, RunSet, find_runs, load, read_runs, runs
+from analysis.load import AnalysisError, AnalysisWarning, RunSet, find_runs, load, read_runs, runs
 from analysis.metrics import DANGER_STATES, INSPECT_ACTION, METRICS, episode_metrics, run_outcomes
 from analysis.roughsets import ATTRIBUTES, approximations, episode_coverage
 from analysis.stats import Comparison, compare, mean_band, t_interval, tail_means
@@ -24,6 +24,7 @@ __all__ = [
     "INSPECT_ACTION",
     "METRICS",
     "AnalysisError",
+    "AnalysisWarning",
     "Comparison",
     "RunSet",
     "approximations",

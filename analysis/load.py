@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -43,9 +44,10 @@ import pyarrow.parquet as pq
 
 from learning.errors import EcosimError
 from learning.ethogram import CORE_COLUMNS
-from learning.records import ETHOGRAM_DIR, MANIFEST
+from learning.records import ETHOGRAM_DIR, MANIFEST, run_state
 
-__all__ = ["AnalysisError", "RunSet", "find_runs", "load", "read_runs", "runs"]
+__all__ = ["AnalysisError", "AnalysisWarning", "RunSet", "find_runs", "load", "read_json",
+           "read_runs", "runs"]
 
 SWEEP_MANIFEST = "sweep.json"
 TASK_FILE = "task.json"
@@ -55,6 +57,45 @@ RUN_COLUMNS = ("run", "kind", "method", "seed")
 
 class AnalysisError(EcosimError):
     """Runs could not be found or read (names the path and what was expected)."""
+
+
+class AnalysisWarning(UserWarning):
+    """Something under the path was skipped or looks incomplete (the message says what and why)."""
+
+
+def read_json(path: str | Path, what: str) -> dict[str, Any]:
+    """The JSON object in ``path``, or an :class:`AnalysisError` naming the file and the fault."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise AnalysisError(f"{path}: no such file (expected the {what})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise AnalysisError(f"{path}: cannot read the {what} ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise AnalysisError(f"{path}:{exc.lineno}:{exc.colno}: the {what} is not valid JSON "
+                            f"({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise AnalysisError(f"{path}: the {what} must be a JSON object "
+                            f"(got {type(data).__name__})")
+    return data
+
+
+def _orphans(root: Path, found: list[Path]) -> list[Path]:
+    """Directories that look like runs (ethograms/ or task.json) but have no manifest."""
+    known = set(found)
+    out = []
+    for marker in (ETHOGRAM_DIR, TASK_FILE):
+        for p in root.rglob(marker):
+            d = p.parent
+            if d in known or d.parent in known or any(
+                    part.startswith(".") for part in d.relative_to(root).parts):
+                continue
+            if marker == TASK_FILE and any(q.parent in known for q in d.glob(f"*/{MANIFEST}")):
+                continue  # a sweep task folder whose run sits one level down
+            if d not in out and not (d / MANIFEST).exists():
+                out.append(d)
+    return sorted(out)
 
 
 def find_runs(path: str | Path) -> list[Path]:
@@ -73,6 +114,12 @@ def find_runs(path: str | Path) -> list[Path]:
         return [root]
     found = sorted(p.parent for p in root.rglob(MANIFEST) if not any(
         part.startswith(".") for part in p.relative_to(root).parts))
+    skipped = _orphans(root, found)
+    if skipped:
+        listed = ", ".join(str(p) for p in skipped[:10]) + (" ..." if len(skipped) > 10 else "")
+        warnings.warn(f"{root}: skipped {len(skipped)} folder(s) that look like runs but have no "
+                      f"{MANIFEST} (deleted or never written): {listed}", AnalysisWarning,
+                      stacklevel=2)
     if not found:
         raise AnalysisError(
             f"{root}: no run directory found (expected {MANIFEST} in it or below it)")
@@ -104,20 +151,25 @@ def read_runs(path: str | Path) -> pd.DataFrame:
     """
     root = Path(path)
     rows = []
+    hollow = []
     for run_dir in find_runs(root):
-        try:
-            manifest = json.loads((run_dir / MANIFEST).read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise AnalysisError(f"{run_dir / MANIFEST}: unreadable manifest ({exc})") from None
+        manifest = read_json(run_dir / MANIFEST, "run manifest")
         task: dict[str, Any] = {}
         for task_path in (run_dir / TASK_FILE, run_dir.parent / TASK_FILE):
             if task_path.is_file():  # a sweep task: the run directory or its parent
-                task = json.loads(task_path.read_text())
+                task = read_json(task_path, "sweep task file")
                 break
+        status = run_state(manifest)  # "dead": a running manifest whose process is gone
+        counts = manifest.get("counts")
+        recorded = counts.get("episodes") if isinstance(counts, dict) else None
+        if (isinstance(recorded, int) and recorded > 0
+                and not (run_dir / ETHOGRAM_DIR).is_dir()):
+            status = "missing ethograms"
+            hollow.append(run_dir)
         method, params, seed, kind = _params_of(manifest, task)
         rel = run_dir.name if run_dir == root else run_dir.relative_to(root).as_posix()
         row = {"run": task.get("run_id", rel), "kind": kind, "method": method, "seed": seed,
-               "status": manifest.get("status"), "dir": str(run_dir),
+               "status": status, "dir": str(run_dir),
                "label": task.get("label") or (method.upper() if method else None),
                "cell": json.dumps(task.get("cell", {}), sort_keys=True),
                "panels": json.dumps(task.get("panels", []), sort_keys=True)}
@@ -125,6 +177,10 @@ def read_runs(path: str | Path) -> pd.DataFrame:
             name = f"param_{k}" if (k in CORE_COLUMNS or k in row) else k
             row[name] = v
         rows.append(row)
+    if hollow:
+        warnings.warn(f"{root}: {len(hollow)} run(s) whose manifest counts episodes but whose "
+                      f"{ETHOGRAM_DIR}/ is gone (status 'missing ethograms', not complete): "
+                      + ", ".join(str(p) for p in hollow[:10]), AnalysisWarning, stacklevel=2)
     return pd.DataFrame(rows)
 
 

@@ -234,12 +234,13 @@ def run_outcomes(runs: pd.DataFrame) -> pd.DataFrame:
         >>> rs = analysis.runs("runs/sweeps/thesis-rc")
         >>> analysis.run_outcomes(rs.runs).groupby("method").mean(numeric_only=True)
     """
-    import json
     from pathlib import Path
+
+    from analysis.load import read_json
 
     rows = []
     for _, row in runs.iterrows():
-        manifest = json.loads((Path(row["dir"]) / "manifest.json").read_text())
+        manifest = read_json(Path(row["dir"]) / "manifest.json", "run manifest")
         counts = manifest.get("counts") or {}
         flat = {}
         for k, v in counts.items():

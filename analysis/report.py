@@ -152,7 +152,9 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
     out.mkdir(parents=True, exist_ok=True)
     sweep: dict[str, Any] = {}
     if (root / "sweep.json").is_file():
-        sweep = json.loads((root / "sweep.json").read_text())
+        from analysis.load import read_json
+
+        sweep = read_json(root / "sweep.json", "sweep manifest")
     rs = rs_all.where(status="complete")
     table = rs.runs
     reward_range = tuple(sweep.get("reward_range", (0.0, 1.0)))

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import math
 import signal
 import sys
 import threading
@@ -38,7 +39,7 @@ import pyarrow as pa
 from ecosim.run_writer import make_writer
 from ecosim.scenario import Scenario
 from learning.ethogram import Ethogram
-from learning.records import ETHOGRAM_DIR, Manifest, new_run_dir
+from learning.records import ETHOGRAM_DIR, Manifest, episodes_on_disk, new_run_dir
 
 __all__ = ["TRAJECTORIES", "Companion", "EpisodeSummary", "Run", "RunResult", "make_run_dir"]
 
@@ -74,6 +75,18 @@ class _EpisodeLog:
 
     def mean_rewards(self) -> list[float]:
         return list(self._floats[2::3])
+
+    def keep(self, indices: set[int]) -> None:
+        """Forget the episodes not in ``indices`` (their files were never written)."""
+        n = len(self)
+        kept = [k for k in range(n) if self._ints[2 * k] in indices]
+        if len(kept) == n:
+            return
+        ints, floats = array("q"), array("d")
+        for k in kept:
+            ints.extend(self._ints[2 * k:2 * k + 2])
+            floats.extend(self._floats[3 * k:3 * k + 3])
+        self._ints, self._floats = ints, floats
 
     def summaries(self) -> list[EpisodeSummary]:
         i, f = self._ints, self._floats
@@ -134,9 +147,14 @@ class RunResult:
 
     @property
     def mean_reward(self) -> float:
-        """Mean over episodes of each episode's mean reward (NaN without episodes)."""
-        vals = [e.mean_reward for e in self.episodes]
+        """Mean over the episodes that had a decision of each one's mean reward (else NaN)."""
+        vals = [e.mean_reward for e in self.episodes if math.isfinite(e.mean_reward)]
         return float(sum(vals) / len(vals)) if vals else float("nan")
+
+    @property
+    def episodes_without_reward(self) -> int:
+        """Episodes with no decision, hence no mean reward (left out of :attr:`mean_reward`)."""
+        return sum(1 for e in self.episodes if not math.isfinite(e.mean_reward))
 
     @property
     def speed(self) -> float:
@@ -349,6 +367,9 @@ class Run:
                 if problem == "interrupted" else ("failed", problem)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         _remove_temporaries(self.run_dir)
+        if sc.output.ethograms and (status != "complete" or problem):
+            # a writer that failed or died: count only the files that exist
+            self._episodes.keep(episodes_on_disk(self.run_dir) | set(self._pending_empty))
         for name, handle in companions.items():  # after the timing: they run in real time
             companion_status[name] = _finish_companion(
                 handle, stop=status != "complete", timeout=30.0 + sc.duration)
@@ -359,11 +380,12 @@ class Run:
                            writer_cpu_time=self._writer.cpu_time)
         fields: dict[str, Any] = {
             "counts": {
+                **stats,  # the world's own counters; "episodes" below is what was recorded
+                **({"episodes_simulated": stats["episodes"]} if "episodes" in stats else {}),
                 "episodes": len(self._episodes),
                 "empty_episodes_unwritten": list(self._pending_empty),
                 "rows": self._episodes.rows(),
                 "sim_time": result.sim_time,
-                **stats,
             },
             "timing": {
                 "wall_s": wall,
@@ -375,12 +397,21 @@ class Run:
                 "writer_process_busy_s": self._writer.busy_time,
                 "writer_process_cpu_s": self._writer.cpu_time,
             },
-            "mean_reward_per_episode": self._episodes.mean_rewards(),
+            "mean_reward_per_episode": self._episodes.mean_rewards(),  # null: no decision
+            "mean_reward": result.mean_reward,
+            "episodes_without_reward": result.episodes_without_reward,
             "companions": companion_status,
         }
         if tb is not None:
             fields["traceback"] = tb
-        manifest.finish(status, reason=reason, **fields)
+        try:
+            manifest.finish(status, reason=reason, **fields)
+        except OSError as exc:  # a full disk: the files already written stay valid
+            from ecosim.run_writer import describe_error
+
+            result.status = "failed"
+            result.reason = (f"{reason + '; ' if reason else ''}the manifest could not be "
+                             f"written: {describe_error(exc, self.run_dir)}")
         return result
 
     def _close_files(self, sim: Any, keep_traj: bool) -> str | None:

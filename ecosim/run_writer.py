@@ -15,9 +15,13 @@ if the disk is slow: the simulation waits instead.
 
 The trajectory is one Parquet file built row group by row group into a temporary file,
 closed, fsynced and renamed at the end, so memory does not grow with the length of the
-run and a reader never sees it half-written.  The child ignores SIGINT (Ctrl-C reaches the
-whole process group): the runner decides when to stop and the child finishes the files it
-was given.
+run and a reader never sees it half-written.  The child ignores SIGINT and SIGTERM (Ctrl-C,
+``timeout`` and batch schedulers signal the whole process group): the runner decides when to
+stop and the child finishes the files it was given.  The child holds only its own end of
+the socket pair, so if the runner dies (SIGKILL) the child reads end of file, finishes and
+closes the trajectory, marks the manifest ``interrupted`` with the episode files that exist,
+and exits.  A failed write (a full disk) stops all later writes; the temporary file is
+removed and the error names the cause ("no space left on device").
 
 :class:`InlineWriter` does the same work in the calling process, with the same methods.
 Sweeps use it: there every core already runs a simulation, so a writer process per run
@@ -27,6 +31,7 @@ unsafe.
 
 from __future__ import annotations
 
+import errno
 import json
 import multiprocessing as mp
 import os
@@ -41,7 +46,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from learning.ethogram import Ethogram
-from learning.records import fsync_dir, write_ethogram
+from learning.records import abandon_manifest, fsync_dir, write_ethogram
 
 __all__ = ["InlineWriter", "RunWriter", "WriterError", "make_writer"]
 
@@ -84,7 +89,8 @@ class RunWriter:
         _grow_send_buffer(self._conn)
         self._proc = _context().Process(
             target=_child_main, name="ecosim-writer", daemon=True,
-            args=(child, str(self.run_dir), trajectory_name, trajectory_metadata or {}))
+            args=(child, str(self.run_dir), trajectory_name, trajectory_metadata or {},
+                  self._conn, os.getpid()))
         self._proc.start()
         child.close()
 
@@ -195,12 +201,35 @@ class _Trajectory:
     def finish(self) -> None:
         if self.writer is None:
             return
-        self.writer.close()
-        self.writer = None
+        writer, self.writer = self.writer, None
+        try:
+            writer.close()
+        except BaseException:
+            writer.is_open = False  # its __del__ would retry the close and print the error
+            self.tmp.unlink(missing_ok=True)
+            raise
         with open(self.tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(self.tmp, self.path)
         fsync_dir(self.path.parent)
+
+    def abort(self) -> None:
+        """Drop the file in progress after a failed write (never leaves a half file)."""
+        if self.writer is not None:
+            writer, self.writer = self.writer, None
+            try:
+                writer.close()
+            except Exception:  # noqa: BLE001, S110 - the first error is the one reported
+                pass
+            writer.is_open = False
+        self.tmp.unlink(missing_ok=True)
+
+
+def describe_error(exc: BaseException, where: Path | str) -> str:
+    """One line for a failed write; a full disk says so plainly."""
+    if getattr(exc, "errno", None) == errno.ENOSPC or "No space left" in str(exc):
+        return f"no space left on device (writing under {where})"
+    return f"{type(exc).__name__}: {exc}"
 
 
 class _Sink:
@@ -257,12 +286,19 @@ class InlineWriter:
             self._sink.ethogram(episode, table.columns if isinstance(table, Ethogram) else table,
                                 metadata)
         except Exception as exc:  # noqa: BLE001 - the runner fails the run with this message
-            raise WriterError(f"writing the run's files failed: {type(exc).__name__}: {exc}") from exc
+            self._sink.traj.abort()
+            raise WriterError(f"writing the run's files failed: "
+                              f"{describe_error(exc, self._sink.root)}") from exc
 
     def trajectory(self, table: pa.Table, *, force: bool = False) -> None:
         """Append a chunk of trajectory rows (see :meth:`RunWriter.trajectory`)."""
         if table.num_rows or (force and self._sent_traj == 0):
-            self._sink.trajectory(table)
+            try:
+                self._sink.trajectory(table)
+            except Exception as exc:  # noqa: BLE001
+                self._sink.traj.abort()
+                raise WriterError(f"writing the run's files failed: "
+                                  f"{describe_error(exc, self._sink.root)}") from exc
             self._sent_traj += table.num_rows
 
     def close(self, *, timeout: float | None = None) -> None:
@@ -270,7 +306,8 @@ class InlineWriter:
         try:
             self._sink.finish()
         except Exception as exc:  # noqa: BLE001
-            raise WriterError(f"closing the trajectory failed: {type(exc).__name__}: {exc}") from exc
+            raise WriterError(f"closing the trajectory failed: "
+                              f"{describe_error(exc, self._sink.root)}") from exc
 
 
 def make_writer(kind: str, run_dir: Path, trajectory_name: str,
@@ -283,9 +320,12 @@ def make_writer(kind: str, run_dir: Path, trajectory_name: str,
     raise ValueError(f"writer must be 'process' or 'inline' (got {kind!r})")
 
 
-def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[str, Any]) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the runner decides when to stop
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[str, Any],
+                parent_end: Connection | None = None, parent_pid: int | None = None) -> None:
+    if parent_end is not None:
+        parent_end.close()  # only the runner holds it now: its death is our end of file
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)  # the runner decides when to stop
     try:  # background work: never preempt the simulation when the cores are busy
         os.nice(NICENESS)
     except (AttributeError, OSError):
@@ -295,8 +335,17 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
     while True:
         try:
             msg = conn.recv()
-        except EOFError:  # the runner died: leave what is finished readable
-            msg = ("close",)
+        except (EOFError, OSError):  # the runner died: leave what is finished readable
+            if not failed:
+                try:
+                    sink.finish()
+                except Exception:  # noqa: BLE001 - nobody is left to tell
+                    sink.traj.abort()
+            else:
+                sink.traj.abort()
+            abandon_manifest(Path(run_dir), f"the runner (pid {parent_pid}) died before closing "
+                             f"the run; the writer finished the episode files it was sent")
+            return
         try:
             if msg[0] == "close":
                 if not failed:
@@ -315,7 +364,8 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
                 sink.trajectory(msg[1])
         except Exception as exc:  # noqa: BLE001 - reported to the runner, which fails the run
             failed = True
+            sink.traj.abort()
             try:
-                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+                conn.send(("error", describe_error(exc, run_dir)))
             except OSError:
                 return

@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import platform
+import socket
 import sys
 from collections.abc import Mapping
 from importlib import metadata as _md
@@ -35,13 +37,19 @@ __all__ = [
     "ETHOGRAM_DIR",
     "MANIFEST",
     "Manifest",
+    "abandon_manifest",
     "atomic_write_bytes",
     "atomic_write_table",
+    "episodes_on_disk",
     "ethogram_path",
     "fsync_dir",
+    "json_safe",
     "new_run_dir",
     "package_versions",
+    "pid_alive",
     "read_manifest",
+    "run_state",
+    "strict_json",
     "write_ethogram",
 ]
 
@@ -72,11 +80,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file, fsync and rename."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary behind
+        raise
     fsync_dir(path.parent)
 
 
@@ -94,11 +106,15 @@ def atomic_write_table(
         table = table.replace_schema_metadata(md)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        pq.write_table(table, fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     fsync_dir(path.parent)
 
 
@@ -119,6 +135,24 @@ def write_ethogram(
     table = ethogram.to_arrow() if isinstance(ethogram, Ethogram) else ethogram
     atomic_write_table(path, table, {"episode": episode, **metadata})
     return path
+
+
+def episodes_on_disk(run_dir: str | Path) -> set[int]:
+    """The episode numbers whose ethogram file exists in ``run_dir`` (never a temporary)."""
+    out = set()
+    try:
+        entries = os.scandir(Path(run_dir) / ETHOGRAM_DIR)
+    except OSError:
+        return out
+    with entries:
+        for e in entries:
+            name = e.name
+            if name.startswith("episode-") and name.endswith(".parquet"):
+                try:
+                    out.add(int(name[len("episode-"):-len(".parquet")]))
+                except ValueError:
+                    pass
+    return out
 
 
 def _slug(text: str, fallback: str) -> str:
@@ -164,6 +198,77 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
 
 
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (strict JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    item = getattr(value, "item", None)  # numpy scalars
+    if callable(item) and getattr(value, "shape", None) == ():
+        return json_safe(item())
+    return value
+
+
+def strict_json(value: Any, **kwargs: Any) -> str:
+    """JSON any strict parser reads: ``null`` for a missing (NaN/inf) number, never ``NaN``."""
+    return json.dumps(json_safe(value), allow_nan=False, default=str, **kwargs)
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine (a zombie counts as gone)."""
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except (OSError, ValueError, OverflowError):
+        return False
+    try:  # a zombie (killed, not yet reaped) is not running
+        with open(f"/proc/{int(pid)}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def run_state(manifest: Mapping[str, Any]) -> str:
+    """The manifest's status, or ``dead`` for a ``running`` run whose process is gone.
+
+    Only a run started on this host can be checked; elsewhere ``running`` is believed.
+    """
+    status = str(manifest.get("status", "unknown"))
+    if status != "running":
+        return status
+    pid, host = manifest.get("pid"), manifest.get("host")
+    if isinstance(pid, int) and host == socket.gethostname() and not pid_alive(pid):
+        return "dead"
+    return status
+
+
+def abandon_manifest(run_dir: str | Path, reason: str) -> bool:
+    """Close a ``running`` manifest whose runner died: ``interrupted``, counts from disk.
+
+    Called by a helper (the writer process) that outlived its runner; returns whether it
+    changed anything.  Never raises.
+    """
+    path = Path(run_dir) / MANIFEST
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or data.get("status") != "running":
+            return False
+        on_disk = episodes_on_disk(run_dir)
+        counts = data.get("counts") if isinstance(data.get("counts"), dict) else {}
+        data.update(status="interrupted", ended=_now(), reason=reason,
+                    counts={**counts, "episodes": len(on_disk)})
+        atomic_write_bytes(path, strict_json(data, indent=2).encode())
+    except (OSError, ValueError):
+        return False
+    return True
+
+
 class Manifest:
     """``manifest.json`` of a run, rewritten atomically on every change.
 
@@ -180,6 +285,8 @@ class Manifest:
             "status": "running",
             "started": _now(),
             "ended": None,
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
             "versions": package_versions(),
             "counts": {},
         }
@@ -191,7 +298,7 @@ class Manifest:
         return self.run_dir / MANIFEST
 
     def write(self) -> None:
-        atomic_write_bytes(self.path, json.dumps(self.data, indent=2, default=str).encode())
+        atomic_write_bytes(self.path, strict_json(self.data, indent=2).encode())
 
     def update(self, **fields: Any) -> None:
         """Merge ``fields`` into the manifest and rewrite it."""

@@ -121,6 +121,13 @@ def _listing(run_dir: Path) -> list[str]:
             if not p.name.startswith(".")]
 
 
+def _mean_reward_text(mr: float, without: int) -> str:
+    text = "n/a" if math.isnan(mr) else f"{mr:.4f} per episode"
+    if without:
+        text += f" ({without} episode{'s' if without != 1 else ''} without a decision left out)"
+    return text
+
+
 def summary(result: RunResult, scenario: Scenario) -> str:
     """The few lines printed when a run ends."""
     mr = result.mean_reward
@@ -130,7 +137,7 @@ def summary(result: RunResult, scenario: Scenario) -> str:
         ("wall time", f"{result.wall_time:.2f} s"),
         ("speed", f"{result.speed:.1f} sim s per wall s"),
         *_stat_lines(result.stats),
-        ("mean reward", "n/a" if math.isnan(mr) else f"{mr:.4f} per episode"),
+        ("mean reward", _mean_reward_text(mr, result.episodes_without_reward)),
         ("files", f"{result.run_dir}/  ({', '.join(_listing(result.run_dir))})"),
     ]
     for name, status in result.companions.items():
