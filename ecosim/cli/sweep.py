@@ -12,6 +12,7 @@ import typer
 from ecosim.cli import _tracker_kind  # noqa: F401  (registers the "tracker" run kind)
 from ecosim.errors import ScenarioError
 from ecosim.sweep import load_plan, run_sweep
+from ecosim.sweep.engine import CONNECT_TIMEOUT
 
 __all__ = ["register", "sweep"]
 
@@ -33,6 +34,8 @@ def sweep(
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="Validate and list the runs; run nothing.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    connect_timeout: Annotated[float, typer.Option(
+        min=0.1, max=600, help="Seconds to reach --scheduler before giving up.")] = CONNECT_TIMEOUT,
 ) -> None:
     """Run every run of a sweep that is not complete yet; resumable, one task per run."""
     try:
@@ -55,7 +58,8 @@ def sweep(
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         result = run_sweep(plan, target, scheduler=scheduler, workers=workers,
-                           dashboard=dashboard, progress=not quiet and sys.stderr.isatty())
+                           dashboard=dashboard, progress=not quiet and sys.stderr.isatty(),
+                           connect_timeout=connect_timeout)
     except KeyboardInterrupt:
         print(f"sweep {plan.sweep.name}: interrupted; run the same command again to resume "
               f"({target}/sweep.json)", file=sys.stderr)

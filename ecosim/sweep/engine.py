@@ -24,6 +24,8 @@ import datetime as _dt
 import json
 import logging
 import os
+import select
+import socket
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -32,12 +34,20 @@ from typing import Any
 
 from ecosim.sweep.plan import Plan
 from ecosim.sweep.task import execute_task, run_dir_of, task_status
-from learning.records import atomic_write_bytes
+from learning.errors import EcosimError
+from learning.records import atomic_write_bytes, strict_json
 
-__all__ = ["SWEEP_MANIFEST", "SweepResult", "local_cluster", "read_sweep_manifest", "run_sweep"]
+__all__ = ["CONNECT_TIMEOUT", "SWEEP_MANIFEST", "SchedulerError", "SweepResult", "local_cluster",
+           "read_sweep_manifest", "run_sweep"]
 
 SWEEP_MANIFEST = "sweep.json"
 RUNS_DIR = "runs"
+#: Seconds to reach a scheduler given by address (``--connect-timeout``).
+CONNECT_TIMEOUT = 5.0
+
+
+class SchedulerError(EcosimError):
+    """The Dask scheduler given by address is malformed, unreachable or not a scheduler."""
 
 
 def _now() -> str:
@@ -101,7 +111,7 @@ class _Manifest:
             counts[e["status"]] = counts.get(e["status"], 0) + 1
         self.data["counts"] = counts
         self.data["updated"] = _now()
-        atomic_write_bytes(self.path, json.dumps(self.data, indent=2, default=str).encode())
+        atomic_write_bytes(self.path, strict_json(self.data, indent=2).encode())
 
 
 def _progress(enabled: bool):
@@ -142,11 +152,48 @@ def local_cluster(workers: int | None = None, dashboard: str | None = None):
                         scheduler_kwargs=quiet_http)
 
 
-def _client(scheduler: str | None, workers: int | None, dashboard: str | None):
+def _probe(address: str, timeout: float) -> None:
+    """Check that ``address`` names a Dask scheduler that answers within ``timeout`` s.
+
+    A scheduler sends its handshake as soon as a connection is accepted; anything else
+    (an HTTP server waits for a request) would leave the client waiting far beyond its
+    timeout, so a TCP address is tried by hand first.
+    """
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc)
+    except (ValueError, TypeError) as exc:
+        raise SchedulerError(f"--scheduler {address!r}: not a scheduler address ({exc}); "
+                             "expected tcp://HOST:PORT") from None
+    if scheme != "tcp":
+        return  # tls://, ucx://, inproc://: the client's own timeout applies
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=timeout)
+    except OSError as exc:
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address} within "
+                             f"{timeout:g} s: {exc.strerror or exc}") from None
+    with sock:
+        ready, _, _ = select.select([sock], [], [], timeout)
+        first = sock.recv(64) if ready else b""
+    if not first:
+        raise SchedulerError(
+            f"{address} accepted the connection but sent no Dask handshake within {timeout:g} s "
+            "(is it a Dask scheduler? an HTTP server, for one, is not)")
+
+
+def _client(scheduler: str | None, workers: int | None, dashboard: str | None,
+            connect_timeout: float = CONNECT_TIMEOUT):
     from distributed import Client
 
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        _probe(scheduler, connect_timeout)
+        try:
+            return Client(scheduler, timeout=f"{connect_timeout}s"), None
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler}: "
+                                 f"{exc}") from None
     cluster = local_cluster(workers, dashboard)
     return Client(cluster), cluster
 
@@ -159,6 +206,7 @@ def run_sweep(
     workers: int | None = None,
     dashboard: str | None = None,
     progress: bool = True,
+    connect_timeout: float = CONNECT_TIMEOUT,
 ) -> SweepResult:
     """Run every run of ``plan`` that is not complete yet; write the sweep manifest.
 
@@ -170,9 +218,14 @@ def run_sweep(
         workers: worker processes of the local cluster (default: one per core).
         dashboard: address of the local cluster's dashboard (e.g. ``:8787``); default none.
         progress: show a progress bar on stderr.
+        connect_timeout: seconds to reach ``scheduler`` before giving up.
 
     Returns:
         A :class:`SweepResult`; ``sweep.json`` in ``out`` lists every run and its status.
+
+    Raises:
+        SchedulerError: ``scheduler`` is malformed, unreachable or not a Dask scheduler
+            (``sweep.json`` then says ``failed`` with the reason).
     """
     t0 = time.perf_counter()
     out = Path(out) if out is not None else plan.sweep.output_dir()
@@ -197,7 +250,12 @@ def run_sweep(
     manifest = _Manifest(out, plan, entries, scheduler or "local")
     failed = 0
     if todo:
-        client, cluster = _client(scheduler, workers, dashboard)
+        try:
+            client, cluster = _client(scheduler, workers, dashboard, connect_timeout)
+        except SchedulerError as exc:
+            manifest.data.update(status="failed", reason=str(exc), ended=_now())
+            manifest.write(force=True)
+            raise
         manifest.data["scheduler"] = scheduler or f"local ({len(client.scheduler_info()['workers'])} workers)"
         futures = {}
         try:
