@@ -6,6 +6,7 @@ the ethogram files both testbeds write) and knows nothing of SimPy, towers or ca
 
 from learning import random_controller as _random_controller  # noqa: F401  (registers "random")
 from learning import baselines as _baselines  # noqa: F401  (registers gradient_bandit q_learning sarsa ac_td mc_wis)
+from learning.checkpoint import CheckpointError
 from learning.controller import Controller, Params, make, method_class, method_names, register
 from learning.errors import EcosimError, ParameterError, UnknownMethodError
 from learning.ethogram import CORE_COLUMNS, Ethogram, EthogramRecorder
@@ -14,6 +15,7 @@ from learning import methods as _methods  # noqa: F401,E402  (registers irc rcrc
 __all__ = sorted([
     "CORE_COLUMNS",
     "Controller",
+    "CheckpointError",
     "EcosimError",
     "Ethogram",
     "EthogramRecorder",

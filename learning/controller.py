@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import copy as _copy
 import dataclasses
-import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from pathlib import Path
@@ -42,7 +41,7 @@ __all__ = [
 _REGISTRY: dict[str, type[Controller]] = {}
 C = TypeVar("C", bound="type[Controller]")
 
-CHECKPOINT_FORMAT = "ecosim-controller/1"
+CHECKPOINT_FORMAT = "ecosim-controller/2"  # learning.checkpoint: JSON header + .npz, no pickle
 
 
 def check_range(
@@ -168,29 +167,43 @@ class Controller(ABC):
         return other
 
     def save(self, path: str | Path) -> None:
-        """Write a checkpoint (method, parameters, knowledge, episode counter)."""
-        blob = {
-            "format": CHECKPOINT_FORMAT,
+        """Write a checkpoint (method, parameters, knowledge, episode counter).
+
+        The file is a JSON header and numpy arrays in one ``.npz`` (:mod:`learning.checkpoint`):
+        reading it never runs code.
+        """
+        from learning.checkpoint import write_checkpoint
+
+        write_checkpoint(path, {
             "method": self.name,
             "params": dataclasses.asdict(self.params),
             "knowledge": self.knowledge(),
             "episode": self.ethogram.episode,
-        }
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            pickle.dump(blob, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        tmp.replace(path)
+        })
 
     @classmethod
-    def load(cls, path: str | Path, *, rng: np.random.Generator | None = None) -> Controller:
-        """Read a checkpoint written by :meth:`save` (only open checkpoints you trust)."""
-        with open(path, "rb") as fh:
-            blob = pickle.load(fh)  # noqa: S301 - checkpoints are the user's own files
-        if not isinstance(blob, dict) or blob.get("format") != CHECKPOINT_FORMAT:
-            raise ParameterError(f"{path}: not an ecosim controller checkpoint")
-        ctl = make(blob["method"], rng=rng, **blob["params"])
-        ctl.load_knowledge(blob["knowledge"])
+    def load(cls, path: str | Path, *, rng: np.random.Generator | None = None,
+             trust: bool = False) -> Controller:
+        """Read a checkpoint written by :meth:`save`.
+
+        Args:
+            path: the checkpoint file.
+            rng: the generator the controller draws from.
+            trust: also read the old pickle checkpoints (a pickle can run code on reading:
+                only for files you wrote yourself).
+
+        Raises:
+            learning.checkpoint.CheckpointError: the file is missing, damaged, untrusted, or
+                holds a method, parameters or knowledge this version refuses (names the file).
+        """
+        from learning.checkpoint import CheckpointError, read_checkpoint
+
+        blob = read_checkpoint(path, trust=trust)
+        try:
+            ctl = make(blob["method"], rng=rng, **blob["params"])
+            ctl.load_knowledge(blob["knowledge"])
+        except (ParameterError, UnknownMethodError, TypeError) as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
         ctl.ethogram.episode = blob["episode"]
         return ctl
 

@@ -98,8 +98,8 @@ def test_knowledge_survives_save_and_load(name: str, tmp_path) -> None:
     c = SlipperyCliff()
     ctl = learning.make(name, seed=7)
     _train(ctl, c, 30)
-    ctl.save(tmp_path / "ckpt.pkl")
-    back = learning.Controller.load(tmp_path / "ckpt.pkl")
+    ctl.save(tmp_path / "ckpt.npz")
+    back = learning.Controller.load(tmp_path / "ckpt.npz")
     assert type(back) is type(ctl) and back.params == ctl.params
     assert greedy_policy(back, c) == greedy_policy(ctl, c) == greedy_policy(ctl.copy(), c)
 
