@@ -31,12 +31,14 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from learning.errors import EcosimError
 from learning.ethogram import Ethogram
 
 __all__ = [
     "ETHOGRAM_DIR",
     "MANIFEST",
     "Manifest",
+    "OutputDirError",
     "abandon_manifest",
     "atomic_write_bytes",
     "atomic_write_table",
@@ -155,6 +157,20 @@ def episodes_on_disk(run_dir: str | Path) -> set[int]:
     return out
 
 
+class OutputDirError(EcosimError):
+    """The output folder cannot hold a run directory (a file, under a file, read-only)."""
+
+
+def _why_not_a_dir(parent: Path, exc: OSError) -> str:
+    """One line saying why no run directory can be made under ``parent``."""
+    for p in (parent, *parent.parents):
+        if p.exists() and not p.is_dir():
+            where = "is a file" if p == parent else f"is under {p}, which is a file"
+            return f"output folder {parent} {where}; give --out a directory"
+    reason = exc.strerror or str(exc)
+    return f"output folder {parent}: cannot create a run directory there ({reason})"
+
+
 def _slug(text: str, fallback: str) -> str:
     out = "".join(c if c.isalnum() or c in "-_." else "-" for c in text.strip())
     return out.strip("-") or fallback
@@ -170,7 +186,10 @@ def new_run_dir(
     candidate is created with ``mkdir`` (no ``exist_ok``), so concurrent runs never share one.
     """
     parent = Path(parent)
-    parent.mkdir(parents=True, exist_ok=True)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputDirError(_why_not_a_dir(parent, exc)) from None
     now = now or _dt.datetime.now(_dt.timezone.utc)
     base = f"{_slug(name, fallback)}-{now:%Y%m%dT%H%M%SZ}"
     for k in range(1, 10_000):
@@ -179,6 +198,8 @@ def new_run_dir(
             path.mkdir()
         except FileExistsError:
             continue
+        except OSError as exc:
+            raise OutputDirError(_why_not_a_dir(parent, exc)) from None
         return path
     raise FileExistsError(f"no free run directory name under {parent} for {base}")
 

@@ -43,6 +43,26 @@ def children(pid: int) -> list[int]:
     return out
 
 
+def group(pgid: int) -> list[int]:
+    """Live (non-zombie) processes whose process group is ``pgid``."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                out.append(int(entry.name))
+    return out
+
+
+def wait_group_gone(pgid: int, timeout: float = 15.0) -> None:
+    """Every process of group ``pgid`` (started with start_new_session) ends in time."""
+    wait_for(lambda: not group(pgid), timeout, f"process group {pgid} to end "
+             f"(left: {group(pgid)})")
+
+
 def running(pid: int) -> bool:
     """Whether ``pid`` is alive and not a zombie."""
     try:

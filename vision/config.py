@@ -28,7 +28,9 @@ __all__ = [
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    """Unknown keys refused; every number finite and inside the range its field documents."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class CameraConfig(_Section):
@@ -36,12 +38,13 @@ class CameraConfig(_Section):
 
     source: str = Field("synthetic", description="`synthetic`, `file:PATH` or `device:N`.")
     width: int = Field(
-        352, gt=0, description="Frame width W in pixels (asked of a device; the rig's width)."
+        352, gt=0, le=4096,
+        description="Frame width W in pixels (asked of a device; the rig's width).",
     )
-    height: int = Field(288, gt=0, description="Frame height in pixels.")
+    height: int = Field(288, gt=0, le=4096, description="Frame height in pixels.")
     fps: float = Field(30.0, gt=0, le=240, description="Frames per second the tracker takes.")
     stall_timeout: float = Field(
-        2.0, gt=0, description="A device with no new frame this long (s) has stopped."
+        2.0, gt=0, le=600, description="A device with no new frame this long (s) has stopped."
     )
 
     @field_validator("source")
@@ -77,16 +80,18 @@ class RigConfig(_Section):
         35.0, ge=0, le=80, description="Amplitude of the arm's swing from the vertical (°)."
     )
     arm_deg: float = Field(
-        24.0, gt=0, description="Arm length, as the angle it spans seen from the camera (°)."
+        24.0, gt=0, le=170, description="Arm length, as the angle it spans seen from the camera (°)."
     )
     pivot_deg: float = Field(
-        0.0, description="World angle of the metronome's pivot (°); 0 is the servo's neutral."
+        0.0, ge=-180, le=180,
+        description="World angle of the metronome's pivot (°); 0 is the servo's neutral.",
     )
     pivot_below_px: float = Field(
-        40.0, description="Pivot's distance below the bottom edge of the picture (px)."
+        40.0, ge=-10_000, le=10_000,
+        description="Pivot's distance below the bottom edge of the picture (px).",
     )
     disc_radius_px: float = Field(
-        18.0, gt=1, description="Radius of the black-and-white disc (px)."
+        18.0, gt=1, le=2048, description="Radius of the black-and-white disc (px)."
     )
     noise_sigma: float = Field(
         2.0, ge=0, le=50, description="Sensor noise, standard deviation per channel (levels)."
@@ -94,6 +99,7 @@ class RigConfig(_Section):
     fail_after_frames: int | None = Field(
         None,
         ge=0,
+        le=10**9,
         description="Fault injection: the camera stops delivering frames after this many.",
     )
 
@@ -109,25 +115,34 @@ class ServoConfig(_Section):
         "maestro", description="Pololu Maestro compact protocol or Mini SSC II."
     )
     channel: int = Field(0, ge=0, le=127, description="Controller channel of the pan servo.")
-    baudrate: int = Field(9600, gt=0, description="Serial speed.")
-    neutral_us: float = Field(1500.0, description="Pulse width at 0° (µs).")
-    us_per_degree: float = Field(10.0, gt=0, description="Pulse change per degree (µs/°).")
+    baudrate: int = Field(9600, gt=0, le=10_000_000, description="Serial speed.")
+    neutral_us: float = Field(1500.0, gt=0, lt=4096, description="Pulse width at 0° (µs).")
+    us_per_degree: float = Field(
+        10.0, ge=0.1, le=100, description="Pulse change per degree (µs/°)."
+    )
     min_us: float = Field(
-        1100.0, gt=0, description="Hard clamp, lower end (µs); no command goes below."
+        1100.0, gt=0, lt=4096, description="Hard clamp, lower end (µs); no command goes below."
     )
     max_us: float = Field(
-        1900.0, lt=4096, description="Hard clamp, upper end (µs); no command goes above."
+        1900.0, gt=0, lt=4096, description="Hard clamp, upper end (µs); no command goes above."
     )
     maestro_speed: int = Field(
         0, ge=0, lt=16384, description="Maestro Set Speed (0.25 µs/10 ms; 0 = unlimited)."
     )
     servo_speed_dps: float = Field(
-        315.0, gt=0, description="Emulated servo's turning speed (°/s); HS-300: 60° in 0.19 s."
+        315.0, gt=0, le=100_000,
+        description="Emulated servo's turning speed (°/s); HS-300: 60° in 0.19 s.",
+    )
+    heartbeat_s: float | None = Field(
+        1.0, ge=0.05, le=3600,
+        description="Maestro only: ask Get Position at most this often while moving, so a "
+                    "controller that stops answering ends the run (null: never).",
     )
     invert: bool = Field(False, description="The servo turns the camera left for positive angles.")
     disconnect_after_s: float | None = Field(
         None,
         gt=0,
+        le=1e6,
         description="Fault injection (emulated only): the line disconnects at this time (s).",
     )
 
@@ -150,7 +165,9 @@ class MotionConfig(_Section):
     moving_fraction: float = Field(
         0.15, gt=0, le=1, description="Camera moving when more than this fraction of pixels moved."
     )
-    min_pixels: int = Field(20, ge=1, description="Fewer moving pixels than this is no motion.")
+    min_pixels: int = Field(
+        20, ge=1, le=4096 * 4096, description="Fewer moving pixels than this is no motion."
+    )
 
 
 class RewardConfig(_Section):
@@ -159,18 +176,21 @@ class RewardConfig(_Section):
     kind: Literal["linear", "exponential"] = Field(
         "linear", description="`linear` is Eq. 21; `exponential` is §14's remedy."
     )
-    k: float = Field(3.0, gt=0, description="Steepness of the exponential reward.")
+    k: float = Field(3.0, gt=0, le=100, description="Steepness of the exponential reward.")
     lost_penalty: float | None = Field(
         None,
         ge=0,
+        le=1e6,
         description="If set, an action after which the target is lost earns -lost_penalty (§14).",
     )
     lost_after_s: float = Field(
-        0.5, gt=0, description="No motion this long (s), camera still, means the target is lost."
+        0.5, gt=0, le=3600,
+        description="No motion this long (s), camera still, means the target is lost.",
     )
     search_after_s: float = Field(
         2.0,
         gt=0,
+        le=3600,
         description="No decision this long (s), camera still: the camera returns to neutral to find the target.",
     )
 
@@ -178,9 +198,10 @@ class RewardConfig(_Section):
 class EpisodeConfig(_Section):
     """Episode lengths: uniform over min..max in steps (2-4 s in 200 ms steps, §7)."""
 
-    min_s: float = Field(2.0, gt=0, description="Shortest episode (s).")
-    max_s: float = Field(4.0, gt=0, description="Longest episode (s).")
-    step_s: float = Field(0.2, gt=0, description="Granularity of episode lengths (s).")
+    min_s: float = Field(2.0, ge=0.01, le=3600, description="Shortest episode (s).")
+    max_s: float = Field(4.0, ge=0.01, le=3600, description="Longest episode (s).")
+    step_s: float = Field(0.2, ge=0.01, le=3600,
+                          description="Granularity of episode lengths (s).")
 
     @model_validator(mode="after")
     def _order(self) -> EpisodeConfig:
@@ -200,7 +221,7 @@ class VisionConfig(_Section):
         default_factory=lambda: [0.0, 1.0, 2.0, 4.0, 8.0],
         description="Pan step sizes (°), the actions; the direction comes from the target's motion.",
     )
-    duration: float = Field(60.0, gt=0, description="Length of a tracker run (s).")
+    duration: float = Field(60.0, gt=0, le=1e6, description="Length of a tracker run (s, at most 1e6).")
     realtime_priority: int | None = Field(
         None,
         ge=1,
@@ -219,6 +240,8 @@ class VisionConfig(_Section):
     def _actions(cls, v: list[float]) -> list[float]:
         if not v:
             raise ValueError("expected at least one pan step size (got an empty list)")
+        if any(a > 90 for a in v):
+            raise ValueError(f"expected step sizes of at most 90° (got {v})")
         if any(a < 0 for a in v):
             raise ValueError(
                 f"expected step sizes >= 0, the direction comes from the target (got {v})"
@@ -231,11 +254,20 @@ class VisionConfig(_Section):
 class TrackerScenario(BaseModel):
     """A scenario file as the tracker reads it: its name, seed and ``vision:`` section."""
 
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="ignore", allow_inf_nan=False)
 
     name: str = Field(
-        "tracker", description="Scenario name, written in the manifest and ethograms."
+        "tracker", min_length=1, max_length=200,
+        description="Scenario name, written in the manifest and ethograms (printable characters).",
     )
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v: str) -> str:
+        bad = next((c for c in v if not c.isprintable()), None)
+        if bad is not None:
+            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X})")
+        return v
     seed: int = Field(0, ge=0, description="Seed of the run.")
     vision: VisionConfig = Field(description="The tracker.")
 

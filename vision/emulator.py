@@ -173,7 +173,13 @@ class EmulatedController:
             del buf[: 1 + need]
             self._execute(cmd, args, t)
 
+    def freeze(self) -> None:
+        """Fault: the controller hangs; it takes bytes from the line but never acts or answers."""
+        self.frozen = True
+
     def _execute(self, cmd: int, args: bytes, t: float) -> None:
+        if getattr(self, "frozen", False):
+            return
         if cmd == SET_TARGET:
             ch, lo, hi = args
             self._target(t, ch, (lo | hi << 7) / 4)

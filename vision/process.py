@@ -4,13 +4,25 @@ A thread is not enough: sharing the GIL with a busy SimPy simulation adds millis
 of lateness to every frame.  :func:`spawn_tracker` starts a fresh interpreter
 (multiprocessing ``spawn``) that runs :class:`vision.tracker.Tracker` in real time and
 returns a :class:`TrackerProcess` handle; progress counters come back on a queue.
+
+The tracker stops with its parent: SIGTERM and SIGINT set its stop event (servo to
+neutral, manifest ``interrupted``), and on Linux the child asks the kernel for a SIGTERM
+when its parent dies (``prctl(PR_SET_PDEATHSIG)``), so a front end or an ``ecosim run``
+killed with SIGKILL never leaves a tracker moving the servo; elsewhere a thread polls
+``os.getppid()``.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import multiprocessing as mp
+import os
 import queue
 import signal
+import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +46,33 @@ class _QueueProgress:
             pass
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int, stop: Any) -> None:
+    """Set ``stop`` when process ``parent`` dies (parent-death signal, else polling)."""
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        stop.set()
+    if armed:
+        return
+
+    def poll() -> None:
+        while not stop.is_set():
+            if os.getppid() != parent:
+                stop.set()
+                return
+            time.sleep(0.2)
+
+    threading.Thread(target=poll, name="parent-watch", daemon=True).start()
+
+
 def _child(
     section: dict[str, Any],
     run_dir: str,
@@ -44,6 +83,7 @@ def _child(
     scenario_text: str | None,
     stop: Any,
     progress: Any,
+    parent: int | None = None,
 ) -> None:
     # SIGTERM and SIGINT end the run cleanly (neutral servo, manifest "interrupted").
     def _stop(signum: int, frame: Any) -> None:
@@ -51,6 +91,8 @@ def _child(
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
+    if parent is not None:
+        _die_with_parent(parent, stop)
     from vision.tracker import run_tracker
 
     summary = run_tracker(
@@ -65,7 +107,14 @@ def _child(
         stop=stop,
     )
     if progress is not None:
-        progress.put({"final": True, **summary})
+        # Never let the exit wait on the queue: a parent that stopped reading (or died)
+        # would keep this process alive forever.  The summary is in the manifest too.
+        progress.cancel_join_thread()
+        if parent is None or os.getppid() == parent:
+            try:
+                progress.put({"final": True, **summary}, timeout=1.0)
+            except queue.Full:
+                pass
 
 
 class TrackerProcess:
@@ -79,6 +128,7 @@ class TrackerProcess:
 
     def __init__(self, process: Any, stop: Any, run_dir: Path, progress: Any) -> None:
         self.process, self._stop, self.run_dir, self.progress = process, stop, run_dir, progress
+        self.final: dict[str, Any] | None = None  # the final summary, if stop() drained it
 
     @property
     def pid(self) -> int | None:
@@ -113,11 +163,29 @@ class TrackerProcess:
         A tracker that does not end within ``timeout`` seconds is terminated.
         """
         self._stop.set()
-        self.process.join(timeout)
+        deadline = time.monotonic() + timeout
+        while self.process.is_alive() and time.monotonic() < deadline:
+            self._drain()  # a full queue would keep the child from exiting
+            self.process.join(0.05)
         if self.process.is_alive():
             self.process.terminate()
             self.process.join(timeout)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout)
         return self.wait(0)
+
+    def _drain(self) -> None:
+        """Take what waits in the progress queue, keeping the final summary if it came."""
+        if self.progress is None:
+            return
+        try:
+            while True:
+                item = self.progress.get_nowait()
+                if item.get("final"):
+                    self.final = item
+        except (queue.Empty, OSError, EOFError, ValueError):
+            pass
 
 
 def spawn_tracker(
@@ -169,6 +237,7 @@ def spawn_tracker(
             scenario_text,
             stop,
             q,
+            os.getpid(),
         ),
     )
     p.start()

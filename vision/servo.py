@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
+from typing import Any
 
 import serial
 
@@ -255,9 +257,38 @@ class Servo:
 
 
 class MaestroServo(Servo):
-    """A servo behind a Pololu Maestro, in the compact protocol."""
+    """A servo behind a Pololu Maestro, in the compact protocol.
+
+    Args:
+        heartbeat_s: if set, a move asks Get Position at most this often (wall-clock s), so
+            a controller that stopped answering (frozen firmware, brown-out) is reported as
+            a :class:`ServoError` instead of the run going on blind.  The Mini SSC II
+            protocol has no reply, so only a Maestro can be checked.
+        **kw: as :class:`Servo`.
+    """
 
     protocol = "maestro"
+
+    def __init__(self, port: str, spec: ServoSpec | None = None, *,
+                 heartbeat_s: float | None = None, **kw: Any) -> None:
+        super().__init__(port, spec, **kw)
+        self.heartbeat_s = heartbeat_s
+        self._checked = time.monotonic()
+
+    def set_us(self, us: float) -> float:
+        sent = super().set_us(us)
+        if self.heartbeat_s is not None and time.monotonic() - self._checked >= self.heartbeat_s:
+            self.check_responds()
+        return sent
+
+    def check_responds(self) -> None:
+        """Ask Get Position; raise :class:`ServoError` if the controller does not answer."""
+        try:
+            self.get_position()
+        except ServoError as exc:
+            raise ServoError(f"the servo controller on {self.port!r} stopped answering "
+                             f"(frozen or unpowered?): {exc}") from None
+        self._checked = time.monotonic()
 
     def _encode_clamped(self, us: float) -> tuple[bytes, float]:
         u = self.spec.clamp_us(us)

@@ -187,13 +187,17 @@ class Tracker:
                 spec, servo_speed_dps=c.servo.servo_speed_dps, clock=lambda: env.now
             )
             port = self.emulator.port
+        beat = {"heartbeat_s": c.servo.heartbeat_s} if c.servo.protocol == "maestro" else {}
         self.servo = open_servo(
-            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate
+            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate,
+            **beat,
         )
         if c.servo.protocol == "maestro" and c.servo.maestro_speed:
             self.servo.set_speed(c.servo.maestro_speed)
         self.servo.neutral()
         self._sync()
+        if beat:  # a frozen or absent Maestro is found before the run starts
+            self.servo.check_responds()
         self.sign = -1.0 if c.servo.invert else 1.0
         em, servo = self.emulator, self.servo
         pan = (
@@ -416,6 +420,11 @@ class Tracker:
             status, reason = "failed", str(exc)
         except KeyboardInterrupt:
             status, reason = "interrupted", "stopped before the end"
+        except Exception as exc:  # noqa: BLE001 - never leave the manifest saying "running"
+            import traceback
+
+            status, reason = "failed", f"{type(exc).__name__}: {exc}"
+            self.manifest.update(traceback=traceback.format_exc())
         finally:
             if self.servo is not None:
                 try:

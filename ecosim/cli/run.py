@@ -76,6 +76,11 @@ def prepare(
                       if p.startswith(f"{key}:")), f"command line: {p}")
                 for p in exc.problems]) from None
     check_controller(scenario, filename=str(file), located=located)
+    from ecosim.scenario.limits import memory_problems
+
+    too_big = memory_problems(scenario, located)
+    if too_big:
+        raise ScenarioError([p.format(str(file)) for p in too_big])
     if scenario.vision is not None:
         _check_vision(scenario.vision, located, str(file))
     return scenario, text

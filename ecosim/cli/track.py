@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import queue
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -153,23 +154,35 @@ def track(
     )
     live = not quiet and sys.stderr.isatty()
     final: dict[str, Any] | None = None
+
+    def _terminate(signum: int, frame: Any) -> None:  # SIGTERM as Ctrl-C: stop the tracker
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        while final is None:
-            try:
-                p = handle.progress.get(timeout=0.2)
-            except queue.Empty:
-                if not handle.alive():
-                    break
-                continue
-            if p.get("final"):
-                final = p
-            elif live:
-                print("\r" + _line(p), end="", file=sys.stderr, flush=True)
-    except KeyboardInterrupt:
-        handle.stop()
-    if live:
-        print(file=sys.stderr)
-    status = handle.wait()
+        try:
+            while final is None:
+                try:
+                    p = handle.progress.get(timeout=0.2)
+                except queue.Empty:
+                    if not handle.alive():
+                        break
+                    continue
+                if p.get("final"):
+                    final = p
+                elif live:
+                    print("\r" + _line(p), end="", file=sys.stderr, flush=True)
+        except KeyboardInterrupt:
+            handle.stop()
+        if live:
+            print(file=sys.stderr)
+        status = handle.wait()
+    except KeyboardInterrupt:  # a second signal: the tracker is stopped, not waited for
+        handle.stop(timeout=2.0)
+        status = handle.wait(0)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    final = final or handle.final
     if final is None:
         from learning.records import read_manifest
 

@@ -220,13 +220,48 @@ def load_model(path: str | FsPath, model_cls: type[M], *, strict: bool = False) 
     return load_model_text(read_text(path), model_cls, filename=str(path), strict=strict)[0]
 
 
+#: Largest scenario (or tracker, or sweep) file read; bigger files are refused unread.
+MAX_FILE_BYTES = 2**20
+
+
 def read_text(path: str | FsPath) -> str:
-    """The text of ``path``, or a :class:`ScenarioError` saying why it cannot be read."""
+    """The text of ``path``, or a :class:`ScenarioError` saying why it cannot be read.
+
+    Only a regular file of at most :data:`MAX_FILE_BYTES` is read (a FIFO would block
+    forever, ``/dev/zero`` never ends).
+    """
+    import os
+    import stat
+
     try:
-        return FsPath(path).read_text(encoding="utf-8")
+        st = os.stat(path)
     except FileNotFoundError:
         raise ScenarioError([f"{path}: no such file"]) from None
-    except IsADirectoryError:
-        raise ScenarioError([f"{path}: is a directory, expected a YAML file"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc.strerror or exc}"]) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError([f"{path}: is a directory, expected a YAML file"])
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a character device"
+                if stat.S_ISCHR(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                else "a block device" if stat.S_ISBLK(st.st_mode) else "not a file")
+        raise ScenarioError([f"{path}: is {kind}, expected a regular YAML file"])
+    limit = f"{MAX_FILE_BYTES / 2**20:g} MB"
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError([f"{path}: is {st.st_size / 2**20:.1f} MB; files are limited to "
+                             f"{limit}"])
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc.strerror or exc}"]) from None
+    if len(raw) > MAX_FILE_BYTES:  # grew since stat
+        raise ScenarioError([f"{path}: is larger than {limit}; files are limited to {limit}"])
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        before = raw[:exc.start]
+        line = before.count(b"\n") + 1
+        col = exc.start - (before.rfind(b"\n") + 1) + 1
+        raise ScenarioError([f"{path}:{line}:{col}: not UTF-8 text (byte "
+                             f"0x{raw[exc.start]:02x})"]) from None

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = [
     "Adversaries",
@@ -36,10 +36,14 @@ class Section(BaseModel):
 
     A validator that checks a combination of fields raises ``ValueError("key: ...")``
     starting with the key path (relative to its section) it blames, so that the loader
-    points at that key's line in the file.
+    points at that key's line in the file.  Every number must be finite (``.inf`` and
+    ``.nan`` are refused) and lie in the range its field documents: ranges are chosen so
+    that the simulation can honour any value in them (no event rate or time step that
+    would stall it, no size that would not fit in memory).
     """
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False,
+                              allow_inf_nan=False)
 
 
 class Tower(Section):
@@ -47,14 +51,15 @@ class Tower(Section):
 
     x: float = Field(description="East coordinate of the tower's foot (m).")
     y: float = Field(description="North coordinate of the tower's foot (m).")
-    height: float = Field(30.0, gt=0, description="Height of the apex above ground (m).")
+    height: float = Field(30.0, gt=0, le=1000, description="Height of the apex above ground (m).")
 
 
 class PowerLine(Section):
     """A power line: a sequence of towers; a sky wire joins consecutive apexes."""
 
     name: str | None = Field(None, description="Optional label of the line.")
-    towers: list[Tower] = Field(min_length=2, description="Towers in order along the line (at least 2).")
+    towers: list[Tower] = Field(min_length=2, max_length=10_000,
+                                description="Towers in order along the line (at least 2).")
 
 
 def _default_lines() -> list[PowerLine]:
@@ -67,14 +72,18 @@ def _default_lines() -> list[PowerLine]:
 class World(Section):
     """The plane the ecosystem lives on, and its power lines."""
 
-    width: float = Field(1000.0, gt=0, description="Extent east-west (m); x in [0, width].")
-    height: float = Field(1000.0, gt=0, description="Extent north-south (m); y in [0, height].")
-    lines: list[PowerLine] = Field(default_factory=_default_lines,
-                                   description="Power lines (default: two parallel lines of 6 towers).")
+    width: float = Field(1000.0, gt=0, le=1e6, description="Extent east-west (m); x in [0, width].")
+    height: float = Field(1000.0, gt=0, le=1e6, description="Extent north-south (m); y in [0, height].")
+    lines: list[PowerLine] = Field(
+        default_factory=_default_lines, max_length=1000,
+        description="Power lines (default: two parallel lines of 6 towers). An empty list is "
+                    "allowed, as a control: no tower or wire, so bots only roam, swarm, recharge "
+                    "and meet adversaries; lightning (which strikes near lines) and EMF faults "
+                    "never happen.")
     inspection_interval: float = Field(
-        60.0, gt=0, description="A tower needs inspection again this long after its last one (s).")
+        60.0, ge=0.1, le=1e7, description="A tower needs inspection again this long after its last one (s).")
     tower_detect_range: float = Field(
-        25.0, gt=0, description="A swarm detects a tower within this distance (m) (Table 4, states 10, 13).")
+        25.0, gt=0, le=1e4, description="A swarm detects a tower within this distance (m) (Table 4, states 10, 13).")
 
     @model_validator(mode="after")
     def _towers_inside(self) -> World:
@@ -92,22 +101,22 @@ class World(Section):
 class Sunlight(Section):
     """Sunlight with a day cycle and cloud cover (Table 4: weak / plenty of sunlight)."""
 
-    day_length: float = Field(120.0, gt=0, description="Length of one day-night cycle (s).")
+    day_length: float = Field(120.0, ge=1, le=1e7, description="Length of one day-night cycle (s).")
     start_phase: float = Field(0.25, ge=0, le=1, description="Phase of the day at t = 0 (0 midnight, 0.5 noon).")
     peak: float = Field(1.0, gt=0, le=1, description="Irradiance at noon under a clear sky (0..1).")
     cloud_mean: float = Field(0.3, ge=0, le=1, description="Mean cloud cover (0 clear .. 1 overcast).")
-    cloud_change_rate: float = Field(0.05, ge=0, description="Rate at which cloud cover changes regime (per s).")
+    cloud_change_rate: float = Field(0.05, ge=0, le=100, description="Rate at which cloud cover changes regime (per s).")
     weak_threshold: float = Field(0.35, ge=0, le=1, description="Irradiance below this is 'weak sunlight'.")
 
 
 class Wind(Section):
     """Wind with gusts; high winds endanger bots on wires."""
 
-    mean: float = Field(4.0, ge=0, description="Mean wind speed outside storms (m/s).")
-    gust_rate: float = Field(0.1, ge=0, description="Gusts per second (Poisson).")
-    gust_strength: float = Field(8.0, ge=0, description="Mean extra speed of a gust (m/s).")
-    gust_duration: float = Field(1.0, gt=0, description="Mean duration of a gust (s).")
-    high_threshold: float = Field(14.0, gt=0, description="Wind at or above this is 'high winds' (m/s).")
+    mean: float = Field(4.0, ge=0, le=200, description="Mean wind speed outside storms (m/s).")
+    gust_rate: float = Field(0.1, ge=0, le=100, description="Gusts per second (Poisson).")
+    gust_strength: float = Field(8.0, ge=0, le=200, description="Mean extra speed of a gust (m/s).")
+    gust_duration: float = Field(1.0, gt=0, le=1e6, description="Mean duration of a gust (s).")
+    high_threshold: float = Field(14.0, gt=0, le=500, description="Wind at or above this is 'high winds' (m/s).")
     blow_off_chance: float = Field(
         0.02, ge=0, le=1, description="Chance per second that high winds knock a bot off a wire.")
     fall_kill_chance: float = Field(
@@ -117,58 +126,58 @@ class Wind(Section):
 class Storms(Section):
     """Storms raise the wind and bring lightning."""
 
-    rate: float = Field(1 / 120, ge=0, description="Storms per second (Poisson); 0 disables storms.")
-    duration: float = Field(25.0, gt=0, description="Mean storm duration (s, exponential).")
-    intensity: float = Field(12.0, ge=0, description="Extra wind during a storm (m/s).")
+    rate: float = Field(1 / 120, ge=0, le=10, description="Storms per second (Poisson); 0 disables storms.")
+    duration: float = Field(25.0, gt=0, le=1e7, description="Mean storm duration (s, exponential).")
+    intensity: float = Field(12.0, ge=0, le=200, description="Extra wind during a storm (m/s).")
 
 
 class Lightning(Section):
     """Lightning strikes during storms, near towers and wires (§14)."""
 
-    strike_rate: float = Field(0.5, ge=0, description="Strikes per second during a storm (Poisson).")
-    danger_radius: float = Field(60.0, gt=0, description="Swarms within this distance of a strike are in danger (m).")
-    warning_time: float = Field(2.0, ge=0, description="How long a strike zone stays dangerous (s).")
+    strike_rate: float = Field(0.5, ge=0, le=100, description="Strikes per second during a storm (Poisson).")
+    danger_radius: float = Field(60.0, gt=0, le=1e5, description="Swarms within this distance of a strike are in danger (m).")
+    warning_time: float = Field(2.0, ge=0, le=1e5, description="How long a strike zone stays dangerous (s).")
     damage: float = Field(0.3, ge=0, le=1, description="Charge lost by a bot on a wire or tower inside the radius.")
     kill_chance: float = Field(0.1, ge=0, le=1, description="Chance that a bot on a wire inside the radius is destroyed.")
-    near_line_spread: float = Field(30.0, ge=0, description="Spread of strike positions about the lines (m).")
+    near_line_spread: float = Field(30.0, ge=0, le=1e5, description="Spread of strike positions about the lines (m).")
 
 
 class Emf(Section):
     """Electromagnetic-field faults on the lines, detectable within range."""
 
-    fault_rate: float = Field(1 / 90, ge=0, description="Faults per second over all lines (Poisson).")
-    duration: float = Field(30.0, gt=0, description="Mean fault duration (s).")
-    detect_range: float = Field(40.0, gt=0, description="A swarm on or near a line detects a fault within this distance (m).")
+    fault_rate: float = Field(1 / 90, ge=0, le=100, description="Faults per second over all lines (Poisson).")
+    duration: float = Field(30.0, gt=0, le=1e7, description="Mean fault duration (s).")
+    detect_range: float = Field(40.0, gt=0, le=1e5, description="A swarm on or near a line detects a fault within this distance (m).")
 
 
 class Adversaries(Section):
     """A population of animal adversaries that roam and hunt bots on the ground."""
 
     kind: str = Field("fox", description="Label of the kind (written in trajectories).")
-    count: int = Field(3, ge=0, description="How many.")
-    speed: float = Field(3.0, ge=0, description="Roaming and hunting speed (m/s).")
-    sensor_range: float = Field(50.0, gt=0, description="Hunts bots on the ground within this distance (m).")
-    attack_range: float = Field(3.0, gt=0, description="Attacks bots within this distance (m).")
+    count: int = Field(3, ge=0, le=100_000, description="How many.")
+    speed: float = Field(3.0, ge=0, le=100, description="Roaming and hunting speed (m/s).")
+    sensor_range: float = Field(50.0, gt=0, le=1e5, description="Hunts bots on the ground within this distance (m).")
+    attack_range: float = Field(3.0, gt=0, le=1e5, description="Attacks bots within this distance (m).")
     attack_drain: float = Field(0.05, ge=0, le=1, description="Charge drained per attack from each bot in range.")
-    attack_interval: float = Field(0.5, gt=0, description="Time between attacks (s).")
+    attack_interval: float = Field(0.5, ge=0.01, le=1e6, description="Time between attacks (s).")
     kill_chance: float = Field(0.05, ge=0, le=1, description="Chance that an attack destroys a bot.")
 
 
 class Speeds(Section):
     """Crawling speeds (m/s) on each kind of support."""
 
-    ground: float = Field(1.5, gt=0, description="On the ground.")
-    tower: float = Field(3.0, gt=0, description="Up and down a tower.")
-    wire: float = Field(1.0, gt=0, description="Along a sky wire.")
+    ground: float = Field(1.5, gt=0, le=100, description="On the ground.")
+    tower: float = Field(3.0, gt=0, le=100, description="Up and down a tower.")
+    wire: float = Field(1.0, gt=0, le=100, description="Along a sky wire.")
 
 
 class SwarmRule(Section):
     """When bots form, merge and disperse swarms."""
 
-    min_size: int = Field(2, ge=2, description="Bots in range of each other form a swarm from this many (thesis: two).")
-    max_size: int = Field(8, ge=2, description="A swarm over this size disperses.")
+    min_size: int = Field(2, ge=2, le=1_000_000, description="Bots in range of each other form a swarm from this many (thesis: two).")
+    max_size: int = Field(8, ge=2, le=1_000_000, description="A swarm over this size disperses.")
     disperse_time: float = Field(
-        3.0, ge=0, description="After a dispersal the bots move apart and join no swarm for this long (s).")
+        3.0, ge=0, le=1e6, description="After a dispersal the bots move apart and join no swarm for this long (s).")
 
     @model_validator(mode="after")
     def _ordered(self) -> SwarmRule:
@@ -182,38 +191,40 @@ class SwarmRule(Section):
 class Bots(Section):
     """The bot population."""
 
-    count: int = Field(40, ge=0, description="Bots at the start.")
+    count: int = Field(40, ge=0, le=10_000_000, description=(
+        "Bots at the start (a run whose bots would not fit in this machine's memory is "
+        "refused before it starts, with the estimate)."))
     initial_charge: float = Field(0.8, ge=0, le=1, description="Battery charge at the start (0..1).")
     initial_charge_spread: float = Field(0.15, ge=0, le=1, description="Uniform spread about the initial charge.")
     low_charge_threshold: float = Field(0.3, ge=0, le=1, description="Average swarm charge below this is 'low energy' (Tables 4, 6).")
-    sensor_range: float = Field(30.0, gt=0, description="Detects bots, adversaries and towers within this distance (m).")
+    sensor_range: float = Field(30.0, gt=0, le=1e5, description="Detects bots, adversaries and towers within this distance (m).")
     speed: Speeds = Field(default_factory=Speeds, description="Crawling speeds.")
-    solar_recharge: float = Field(0.04, ge=0, description="Charge gained per second in full sunlight while recharging.")
+    solar_recharge: float = Field(0.04, ge=0, le=100, description="Charge gained per second in full sunlight while recharging.")
     passive_solar: float = Field(
         0.5, ge=0, le=1,
         description="Fraction of the solar gain collected while doing anything but Recharge or Shut down "
                     "(the cells are always in the light; Recharge turns them to the sun).")
-    idle_drain: float = Field(0.002, ge=0, description="Charge lost per second when idle.")
-    move_drain: float = Field(0.006, ge=0, description="Charge lost per second when crawling.")
-    dormant_removal: float = Field(90.0, gt=0, description="A shut-down bot with no charge is removed after this long (s).")
+    idle_drain: float = Field(0.002, ge=0, le=100, description="Charge lost per second when idle.")
+    move_drain: float = Field(0.006, ge=0, le=100, description="Charge lost per second when crawling.")
+    dormant_removal: float = Field(90.0, gt=0, le=1e7, description="A shut-down bot with no charge is removed after this long (s).")
     wake_charge: float = Field(
         0.1, gt=0, le=1, description="A shut-down bot recharging in sunlight wakes up at this charge.")
     rapid_speed_factor: float = Field(
-        2.0, ge=1, description="'Search rapid' moves this many times faster than 'search'.")
+        2.0, ge=1, le=100, description="'Search rapid' moves this many times faster than 'search'.")
     rapid_drain_factor: float = Field(
-        3.0, ge=1, description="'Search rapid' drains this many times more charge than crawling.")
+        3.0, ge=1, le=100, description="'Search rapid' drains this many times more charge than crawling.")
     swarm: SwarmRule = Field(default_factory=SwarmRule, description="Swarm formation rules.")
     spawn_area: Literal["uniform", "near_lines"] = Field("uniform", description="Where bots start.")
     arrival_rate: float = Field(
-        0.0, ge=0, description="New bots arriving per second (Poisson), placed like the first ones; 0: none.")
+        0.0, ge=0, le=1000, description="New bots arriving per second (Poisson), placed like the first ones; 0: none.")
 
 
 class EpisodeRule(Section):
     """Episode lengths: uniform over min, min+step, ..., max (§7: [2 s, 4 s] in 200 ms)."""
 
-    min: float = Field(2.0, gt=0, description="Shortest episode (s).")
-    max: float = Field(4.0, gt=0, description="Longest episode (s).")
-    step: float = Field(0.2, gt=0, description="Granularity (s).")
+    min: float = Field(2.0, ge=0.001, le=1e6, description="Shortest episode (s).")
+    max: float = Field(4.0, ge=0.001, le=1e6, description="Longest episode (s).")
+    step: float = Field(0.2, ge=0.001, le=1e6, description="Granularity (s).")
 
     @model_validator(mode="after")
     def _ordered(self) -> EpisodeRule:
@@ -236,17 +247,27 @@ class Output(Section):
 
     dir: str = Field("runs", description="Parent folder of run directories.")
     ethograms: bool = Field(True, description="Write one Parquet ethogram per episode.")
-    trajectory_interval: float = Field(1.0, ge=0, description="Sample bot and adversary positions this often (s); 0 disables.")
+    trajectory_interval: float = Field(
+        1.0, ge=0, le=1e7, description="Sample bot and adversary positions this often (s, 0 or at least 0.01); 0 disables.")
+
+    @model_validator(mode="after")
+    def _sampling(self) -> Output:
+        """``trajectory_interval`` is 0 (off) or at least 0.01 s."""
+        if 0 < self.trajectory_interval < 0.01:
+            raise ValueError("trajectory_interval: expected 0 (off) or at least 0.01 s "
+                             f"(got {self.trajectory_interval:g})")
+        return self
 
 
 class Scenario(Section):
     """A whole ecosystem scenario."""
 
-    name: str = Field("unnamed", description="Scenario name (in manifests and file metadata).")
+    name: str = Field("unnamed", min_length=1, max_length=200,
+                      description="Scenario name (in manifests and file metadata); printable characters only.")
     description: str = Field("", description="Free text.")
     seed: int = Field(0, ge=0, description="Seed of every random stream of the run.")
-    duration: float = Field(120.0, gt=0, description="Simulated time to run (s).")
-    decision_step: float = Field(0.2, gt=0, description="Time between swarm decisions (s).")
+    duration: float = Field(120.0, gt=0, le=1e8, description="Simulated time to run (s, at most 1e8: three years).")
+    decision_step: float = Field(0.2, ge=0.001, le=1e6, description="Time between swarm decisions (s).")
     episode: EpisodeRule = Field(default_factory=EpisodeRule, description="Episode lengths.")
     world: World = Field(default_factory=World, description="The world and its power lines.")
     sunlight: Sunlight = Field(default_factory=Sunlight, description="Sunlight.")
@@ -261,6 +282,16 @@ class Scenario(Section):
     output: Output = Field(default_factory=Output, description="Output options.")
     vision: dict[str, Any] | None = Field(
         None, description="Optional tracker section (see docs/vision.md); with it `ecosim run` also starts the tracker.")
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v: str) -> str:
+        """No control characters (a terminal escape in a name would be echoed raw)."""
+        bad = next((c for c in v if not c.isprintable()), None)
+        if bad is not None:
+            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X} at "
+                             f"position {v.index(bad) + 1})")
+        return v
 
     @model_validator(mode="after")
     def _steps_fit(self) -> Scenario:

@@ -4,18 +4,54 @@ Only PyYAML's safe loader is used (no tags that build Python objects).  The node
 composed once and walked here, so that every value's position is known and a mapping that
 repeats a key is reported instead of silently keeping the last value.  Problems are
 collected, not raised one at a time.
+
+Hostile input is bounded: at most :data:`MAX_VALUES` values after aliases are expanded
+(a "billion laughs" alias bomb stops there), at most :data:`MAX_DEPTH` levels of nesting,
+and characters YAML does not allow (NUL, ESC, ...) are reported at their line and column.
+Numbers follow YAML 1.2 where PyYAML's YAML 1.1 resolver differs: ``1e-3`` is a float
+(YAML 1.1 wants a dot in the mantissa and would read a string).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
 
-__all__ = ["Located", "Mark", "Problem", "format_path", "parse"]
+__all__ = ["MAX_DEPTH", "MAX_VALUES", "Located", "Mark", "Problem", "format_path", "parse"]
 
 Path = tuple[str | int, ...]
+
+#: Values a document may hold once its aliases are expanded.
+MAX_VALUES = 200_000
+#: Levels of nesting a document may have.
+MAX_DEPTH = 50
+
+_FLOAT = "tag:yaml.org,2002:float"
+
+
+class _Loader(yaml.SafeLoader):
+    """The safe loader with a YAML 1.2 float resolver (``1e-3``, ``1E5`` are numbers)."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _FLOAT]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(_FLOAT, re.compile(r"""^(?:
+     [-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", re.VERBOSE), list("-+0123456789."))
+
+
+class _TooBig(Exception):
+    def __init__(self, node: yaml.Node, message: str, path: Path) -> None:
+        self.node, self.message, self.path = node, message, path
 
 
 @dataclass(frozen=True)
@@ -92,20 +128,24 @@ class _Walker:
     def __init__(self, loader: yaml.SafeLoader, located: Located) -> None:
         self.loader = loader
         self.located = located
+        self.budget = MAX_VALUES
 
     def scalar(self, node: yaml.ScalarNode) -> Any:
         return self.loader.construct_object(node, deep=True)
 
     def walk(self, node: yaml.Node, path: Path, depth: int = 0) -> Any:
+        self.budget -= 1
+        if self.budget < 0:
+            raise _TooBig(node, f"more than {MAX_VALUES} values once aliases are expanded "
+                                "(an alias bomb?); scenario files are limited to that", path)
+        if depth > MAX_DEPTH:  # an alias cycle (&a [*a]) would never end
+            raise _TooBig(node, f"nesting deeper than {MAX_DEPTH} levels", path)
         self.located.values[path] = Mark.of(node)
         if node.tag not in self.loader.yaml_constructors:
             self.located.refused.append(path)
             self.located.problems.append(Problem(
                 Mark.of(node), path, f"YAML tag {node.tag!r} is not allowed (safe loader: "
                 "plain mappings, lists, strings, numbers, booleans and null only)"))
-            return None
-        if depth > 100:  # an alias cycle (&a [*a]) would never end
-            self.located.problems.append(Problem(Mark.of(node), path, "nesting too deep"))
             return None
         if isinstance(node, yaml.MappingNode):
             out: dict[Any, Any] = {}
@@ -156,30 +196,57 @@ class _Walker:
         return inherited + own
 
 
+def _reader_problem(text: str, exc: yaml.reader.ReaderError) -> Problem:
+    """A character YAML refuses (NUL, ESC, ...), at its line and column."""
+    pos = exc.position if isinstance(exc.position, int) else 0
+    before = text[:pos]
+    line = before.count("\n") + 1
+    col = pos - (before.rfind("\n") + 1) + 1
+    ch = exc.character
+    code = f"U+{ord(ch) if isinstance(ch, str) else int(ch):04X}"
+    return Problem(Mark(line, col), (), f"character {code} is not allowed in YAML "
+                   "(control characters other than tab and newline)")
+
+
 def parse(text: str) -> Located:
     """Parse YAML ``text`` with the safe loader; never raises for bad YAML.
 
     Syntax errors come back as a :class:`Problem` at the position PyYAML reports, with
-    ``data`` left as ``None``.
+    ``data`` left as ``None``; so do forbidden characters, alias bombs and nesting deeper
+    than :data:`MAX_DEPTH`.
     """
     located = Located()
-    loader = yaml.SafeLoader(text)
+    loader = None
+
+    def fail(mark: Mark, message: str) -> None:
+        located.data = None
+        located.values.clear()
+        located.keys.clear()
+        located.problems.append(Problem(mark, (), message))
+
     try:
+        loader = _Loader(text)  # the reader checks the characters here
         node = loader.get_single_node()
         if node is not None:
             located.data = _Walker(loader, located).walk(node, ())
+    except yaml.reader.ReaderError as exc:
+        fail(_reader_problem(text, exc).mark, _reader_problem(text, exc).message)
+    except _TooBig as exc:  # blame the top-level key whose value grew too big
+        top = located.keys.get(tuple(exc.path[:1]))
+        fail(top or Mark.of(exc.node), (f"{format_path(exc.path[:1])}: " if top else "")
+             + exc.message)
+    except RecursionError:  # the composer recurses once per level of nesting
+        where = Mark(loader.line + 1, loader.column + 1) if loader is not None else Mark(1, 1)
+        fail(where, f"nesting deeper than {MAX_DEPTH} levels")
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         what = exc.problem or "invalid YAML"
         if exc.context:
             what = f"{what} ({exc.context})"
-        located.data = None
-        located.values.clear()
-        located.keys.clear()
-        located.problems.append(Problem(
-            Mark.of(mark) if mark is not None else Mark(1, 1), (), f"YAML syntax error: {what}"))
+        fail(Mark.of(mark) if mark is not None else Mark(1, 1), f"YAML syntax error: {what}")
     except yaml.YAMLError as exc:
         located.problems.append(Problem(Mark(1, 1), (), f"YAML error: {exc}"))
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return located

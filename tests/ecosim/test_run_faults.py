@@ -18,7 +18,17 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from procs import ROOT, children, ecosim, episode_files, reaped, running, wait_for, wait_gone
+from procs import (
+    ROOT,
+    children,
+    ecosim,
+    episode_files,
+    reaped,
+    running,
+    wait_for,
+    wait_gone,
+    wait_group_gone,
+)
 
 from learning.records import run_state
 
@@ -57,6 +67,7 @@ def test_sigterm_to_the_process_group_ends_like_a_sigterm_to_the_runner(tmp_path
         os.killpg(proc.pid, signal.SIGTERM)
         out, err = proc.communicate(timeout=30)
         wait_gone(writer)
+        wait_group_gone(proc.pid)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "Exception ignored" not in err
     (run_dir,) = tmp_path.iterdir()
@@ -76,6 +87,7 @@ def test_sigkill_of_the_runner_leaves_no_writer_and_a_truthful_manifest(tmp_path
         os.kill(proc.pid, signal.SIGKILL)
         proc.communicate(timeout=10)
         wait_gone(writer)
+        wait_group_gone(proc.pid)
     (run_dir,) = tmp_path.iterdir()
     man = _strict((run_dir / "manifest.json").read_text())
     assert man["status"] == "interrupted" and f"pid {proc.pid}" in man["reason"]
