@@ -8,13 +8,31 @@ status 2, never as a traceback.
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-import sys
+import os
+import signal
+import threading
 
-import typer
 
-from learning.errors import EcosimError
+def _quiet_exit(signum: int, frame: object) -> None:
+    """Ctrl-C while the commands are still being imported: nothing has started, leave quietly."""
+    os._exit(130)
+
+
+# Importing the commands (numpy, pandas, pyarrow, pydantic, typer) takes a second or more;
+# a Ctrl-C in that time must not print an import traceback.  The handler is only in place
+# while this module is being imported, then the previous one is restored.
+_previous_sigint = None
+if threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    _previous_sigint = signal.signal(signal.SIGINT, _quiet_exit)
+
+import importlib  # noqa: E402
+import pkgutil  # noqa: E402
+import sys  # noqa: E402
+
+import typer  # noqa: E402
+
+from learning.errors import EcosimError  # noqa: E402
 
 __all__ = ["app", "main"]
 
@@ -37,7 +55,11 @@ def _load_commands() -> None:
             register(app)
 
 
-_load_commands()
+try:
+    _load_commands()
+finally:
+    if _previous_sigint is not None:
+        signal.signal(signal.SIGINT, _previous_sigint)
 
 
 def main(argv: list[str] | None = None) -> int:
