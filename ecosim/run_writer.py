@@ -125,16 +125,15 @@ class RunWriter:
                 alive = True
             except OSError:
                 alive = False
-                self._error = self._error or "the writer process died"
+                self._error = self._error or self._died()
             while alive:
-                if not self._conn.poll(timeout if timeout is not None else 3600):
-                    self._error = self._error or "the writer did not finish in time"
-                    break
                 try:
+                    if not self._conn.poll(timeout if timeout is not None else 3600):
+                        self._error = self._error or "the writer did not finish in time"
+                        break
                     msg = self._conn.recv()
-                except EOFError:
-                    self._error = self._error or (
-                        f"the writer process died (exit code {self._proc.exitcode})")
+                except (EOFError, OSError):
+                    self._error = self._error or self._died()
                     break
                 if msg[0] == "error":
                     self._error = self._error or msg[1]
@@ -154,17 +153,29 @@ class RunWriter:
             raise WriterError(self._error)
 
     # -- internals -----------------------------------------------------------------------
+    def _died(self) -> str:
+        self._proc.join(timeout=1.0)
+        code = self._proc.exitcode
+        if code is not None and code < 0:
+            how = f"killed by {signal.Signals(-code).name}"
+        else:
+            how = "still running" if code is None else f"exit code {code}"
+        return f"the writer process died ({how})"
+
     def _send(self, msg: tuple) -> None:
-        if self._error is None and self._conn.poll():  # an error reported early
-            reply = self._conn.recv()
-            if reply[0] == "error":
-                self._error = reply[1]
+        try:
+            if self._error is None and self._conn.poll():  # an error reported early
+                reply = self._conn.recv()
+                if reply[0] == "error":
+                    self._error = reply[1]
+        except (OSError, EOFError):
+            self._error = self._error or self._died()
         if self._error is not None:
             raise WriterError(f"writing the run's files failed: {self._error}")
         try:
             self._conn.send(msg)
-        except OSError as exc:
-            self._error = f"the writer process died ({exc})"
+        except OSError:
+            self._error = self._died()
             raise WriterError(self._error) from None
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 from pathlib import Path
@@ -38,6 +39,9 @@ def sweep(
         min=0.1, max=600, help="Seconds to reach --scheduler before giving up.")] = CONNECT_TIMEOUT,
 ) -> None:
     """Run every run of a sweep that is not complete yet; resumable, one task per run."""
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        print(f"--duration: expected a finite number > 0 (got {duration:g})", file=sys.stderr)
+        raise typer.Exit(2)
     try:
         plan = load_plan(file, seeds=seeds, duration=duration)
     except ScenarioError as exc:

@@ -67,12 +67,22 @@ class RunEntry(_Section):
 class Sweep(_Section):
     """A whole sweep file."""
 
-    name: str = Field(description="Sweep name (the default output folder is runs/sweeps/<name>).")
+    name: str = Field(min_length=1, max_length=200,
+                      description="Sweep name (the default output folder is runs/sweeps/<name>); printable characters.")
     description: str = Field("", description="Free text (which figure it reproduces).")
     kind: str = Field("ecosystem", description="What one run is: ecosystem (ecosim run) or tracker (ecosim track).")
     scenario: str | None = Field(
         None, description="Base scenario file, relative to the sweep file (default: every field's default).")
-    duration: float | None = Field(None, gt=0, description="Duration of every run (s); overrides the base scenario.")
+    duration: float | None = Field(None, gt=0, le=1e8, allow_inf_nan=False,
+                                   description="Duration of every run (s); overrides the base scenario.")
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v: str) -> str:
+        bad = next((c for c in v if not c.isprintable()), None)
+        if bad is not None:
+            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X})")
+        return v
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="Scenario fields replaced in every run (nested like the scenario).")
     seeds: int | list[int] | SeedRange = Field(

@@ -181,3 +181,19 @@ def test_manifest_is_strict_json_and_the_summary_averages_what_exists(tmp_path: 
     assert (man["mean_reward"], man["episodes_without_reward"]) == (0.375, 2)
     assert man["counts"]["sim_rate"] is None  # infinity is not JSON either
     assert "0.3750 per episode (2 episodes without a decision left out)" in summary(result, sc)
+
+
+@pytest.mark.slow
+def test_a_killed_writer_fails_the_run_with_counts_equal_to_files(tmp_path: Path) -> None:
+    """SIGKILL of the writer process alone: failed, says so, counts only the files on disk."""
+    with reaped(_start(tmp_path)) as proc:
+        (writer,) = children(proc.pid)
+        os.kill(writer, signal.SIGKILL)
+        out, err = proc.communicate(timeout=60)
+        wait_group_gone(proc.pid)
+    assert proc.returncode == 1, err
+    assert "writer process died" in err and "Traceback" not in err
+    (run_dir,) = tmp_path.iterdir()
+    man = _strict((run_dir / "manifest.json").read_text())
+    assert man["status"] == "failed" and "writer process died" in man["reason"]
+    _check_files(run_dir, man)
