@@ -41,6 +41,7 @@ __all__ = [
     "OutputDirError",
     "abandon_manifest",
     "atomic_write_bytes",
+    "check_printable",
     "atomic_write_table",
     "episodes_on_disk",
     "ethogram_path",
@@ -169,6 +170,19 @@ def _why_not_a_dir(parent: Path, exc: OSError) -> str:
             return f"output folder {parent} {where}; give --out a directory"
     reason = exc.strerror or str(exc)
     return f"output folder {parent}: cannot create a run directory there ({reason})"
+
+
+def check_printable(text: str) -> str:
+    """``text`` if every character is printable, else ValueError naming the first one.
+
+    Names (scenario, sweep, tracker) are echoed to terminals and written in file names:
+    a terminal escape sequence in one must be refused, not printed raw.
+    """
+    bad = next((c for c in text if not c.isprintable()), None)
+    if bad is not None:
+        raise ValueError(f"expected printable characters only (got U+{ord(bad):04X} at "
+                         f"position {text.index(bad) + 1})")
+    return text
 
 
 def _slug(text: str, fallback: str) -> str:

@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from learning.records import check_printable
 from vision.errors import ConfigError
 
 __all__ = [
@@ -264,10 +265,7 @@ class TrackerScenario(BaseModel):
     @field_validator("name")
     @classmethod
     def _printable(cls, v: str) -> str:
-        bad = next((c for c in v if not c.isprintable()), None)
-        if bad is not None:
-            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X})")
-        return v
+        return check_printable(v)  # no terminal escapes echoed from a name
     seed: int = Field(0, ge=0, description="Seed of the run.")
     vision: VisionConfig = Field(description="The tracker.")
 

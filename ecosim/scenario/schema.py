@@ -11,6 +11,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from learning.records import check_printable
+
 __all__ = [
     "Adversaries",
     "Bots",
@@ -286,12 +288,7 @@ class Scenario(Section):
     @field_validator("name")
     @classmethod
     def _printable(cls, v: str) -> str:
-        """No control characters (a terminal escape in a name would be echoed raw)."""
-        bad = next((c for c in v if not c.isprintable()), None)
-        if bad is not None:
-            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X} at "
-                             f"position {v.index(bad) + 1})")
-        return v
+        return check_printable(v)  # no terminal escapes echoed from a name
 
     @model_validator(mode="after")
     def _steps_fit(self) -> Scenario:

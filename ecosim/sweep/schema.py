@@ -33,6 +33,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from learning.records import check_printable
+
 __all__ = ["MethodSpec", "RunEntry", "SeedRange", "Sweep"]
 
 
@@ -79,10 +81,7 @@ class Sweep(_Section):
     @field_validator("name")
     @classmethod
     def _printable(cls, v: str) -> str:
-        bad = next((c for c in v if not c.isprintable()), None)
-        if bad is not None:
-            raise ValueError(f"expected printable characters only (got U+{ord(bad):04X})")
-        return v
+        return check_printable(v)  # no terminal escapes echoed from a name
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="Scenario fields replaced in every run (nested like the scenario).")
     seeds: int | list[int] | SeedRange = Field(
