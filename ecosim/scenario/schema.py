@@ -128,7 +128,7 @@ class Wind(Section):
 class Storms(Section):
     """Storms raise the wind and bring lightning."""
 
-    rate: float = Field(1 / 120, ge=0, le=10, description="Storms per second (Poisson); 0 disables storms.")
+    rate: float = Field(1 / 120, ge=0, le=100, description="Storms per second (Poisson); 0 disables storms.")
     duration: float = Field(25.0, gt=0, le=1e7, description="Mean storm duration (s, exponential).")
     intensity: float = Field(12.0, ge=0, le=200, description="Extra wind during a storm (m/s).")
 

@@ -43,7 +43,7 @@ CASES = {
     "too big": ("#" * (MAX_FILE_BYTES + 10) + "\n", "files are limited to 1 MB"),
     # class 7: non-finite and extreme values
     "duration inf": ("duration: .inf\n", "x.yaml:1:11: duration: expected a finite number (got inf)"),
-    "event rate 1e300": ("storms: {rate: 1e300}\n", "storms.rate: expected a number <= 10"),
+    "event rate 1e300": ("storms: {rate: 1e300}\n", "storms.rate: expected a number <= 100 "),
     "tiny decision step": ("decision_step: 1.0e-300\n", "decision_step: expected a number >= 0.001"),
     "episode max inf": ("episode: {max: .inf}\n", "episode.max: expected a finite number"),
     "world width inf": ("world: {width: .inf}\n", "world.width: expected a finite number"),
