@@ -81,7 +81,8 @@ def test_sigterm_to_the_process_group_ends_like_a_sigterm_to_the_runner(tmp_path
 @pytest.mark.slow
 def test_sigkill_of_the_runner_leaves_no_writer_and_a_truthful_manifest(tmp_path: Path) -> None:
     """After `kill -9` of `ecosim run` the writer finishes its files, closes the manifest, exits."""
-    with reaped(_start(tmp_path)) as proc:
+    # 15 episodes are over 30 simulated s: the first trajectory chunk has gone to the writer
+    with reaped(_start(tmp_path, 15)) as proc:
         writer = children(proc.pid)
         assert writer
         os.kill(proc.pid, signal.SIGKILL)
