@@ -149,6 +149,7 @@ def test_a_full_disk_fails_clearly_and_keeps_counts_equal_to_files(small_disk: P
     assert man["counts"]["episodes_simulated"] >= man["counts"]["episodes"]
 
 
+@pytest.mark.slow
 def test_manifest_is_strict_json_and_the_summary_averages_what_exists(tmp_path: Path) -> None:
     """Episodes without a decision are null in the manifest and left out of the mean."""
     from ecosim.cli.run import summary

@@ -55,6 +55,7 @@ class _Evil:
         return (os.system, (f"touch {self.marker}",))
 
 
+@pytest.mark.slow
 def test_a_malicious_pickle_is_never_run(tmp_path: Path) -> None:
     """A pickle whose loading would `touch` a file is refused before it is unpickled."""
     marker = tmp_path / "pwned"
