@@ -33,13 +33,14 @@ import simpy.rt
 
 import learning
 from learning.records import Manifest, write_ethogram
-from vision.cameras import Camera, open_camera, parse_source
+from vision.cameras import Camera
 from vision.config import VisionConfig, parse_vision
+from vision.devices import open_devices
 from vision.emulator import EmulatedController
-from vision.errors import CameraError, ServoError, VisionError
-from vision.motion import MotionDetector, direction
-from vision.rig import RigSpec
-from vision.servo import Servo, ServoSpec, open_servo
+from vision.errors import ServoError, VisionError
+from vision.motion import direction
+from vision.recording import TrackerRecorder
+from vision.servo import Servo
 from vision.state import LOST, reward, state
 
 __all__ = ["Tracker", "run_tracker"]
@@ -108,6 +109,8 @@ class Tracker:
         scenario_text: the scenario file's text, kept in the manifest.
         progress: called about twice a simulated second with a dict of counters.
         stop: an event (threading or multiprocessing); when set the run ends "interrupted".
+        record: write the annotated camera frames to this ``.mp4``
+            (:mod:`vision.recording`).
     """
 
     def __init__(
@@ -121,8 +124,11 @@ class Tracker:
         scenario_text: str | None = None,
         progress: Callable[[dict[str, Any]], None] | None = None,
         stop: Any = None,
+        record: str | Path | None = None,
     ) -> None:
         self.cfg = parse_vision(config)
+        self.record = record
+        self.recorder: TrackerRecorder | None = None
         self.run_dir = Path(run_dir)
         self.seed = int(seed)
         self.ftrt = bool(faster_than_real_time)
@@ -167,79 +173,13 @@ class Tracker:
     # -- set-up ---------------------------------------------------------------------------
     def _open(self) -> None:
         c = self.cfg
-        kind, _ = parse_source(c.camera.source)
-        if self.ftrt and (kind == "device" or c.servo.port != "emulated"):
-            raise VisionError(
-                "--faster-than-real-time needs a synthetic or file camera and the emulated servo "
-                f"(got camera {c.camera.source!r}, servo {c.servo.port!r})"
-            )
-        self.env = simpy.Environment() if self.ftrt else simpy.rt.RealtimeEnvironment(strict=False)
-        env = self.env
-        spec = ServoSpec(
-            neutral_us=c.servo.neutral_us,
-            us_per_degree=c.servo.us_per_degree,
-            min_us=c.servo.min_us,
-            max_us=c.servo.max_us,
-        )
-        port = c.servo.port
-        if port == "emulated":
-            self.emulator = EmulatedController(
-                spec, servo_speed_dps=c.servo.servo_speed_dps, clock=lambda: env.now
-            )
-            port = self.emulator.port
-        beat = {"heartbeat_s": c.servo.heartbeat_s} if c.servo.protocol == "maestro" else {}
-        self.servo = open_servo(
-            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate,
-            **beat,
-        )
-        if c.servo.protocol == "maestro" and c.servo.maestro_speed:
-            self.servo.set_speed(c.servo.maestro_speed)
-        self.servo.neutral()
-        self._sync()
-        if beat:  # a frozen or absent Maestro is found before the run starts
-            self.servo.check_responds()
-        self.sign = -1.0 if c.servo.invert else 1.0
-        em, servo = self.emulator, self.servo
-        pan = (
-            (lambda t: self.sign * em.angle_at(t, c.servo.channel))
-            if em
-            else (lambda t: self.sign * servo.angle)
-        )
-        rig = RigSpec(
-            width=c.camera.width,
-            height=c.camera.height,
-            fov_deg=c.rig.fov_deg,
-            pan_range_deg=max(abs(spec.min_deg), abs(spec.max_deg)),
-            tempo_bpm=c.rig.tempo_bpm,
-            swing_deg=c.rig.swing_deg,
-            arm_deg=c.rig.arm_deg,
-            pivot_deg=c.rig.pivot_deg,
-            pivot_below_px=c.rig.pivot_below_px,
-            disc_radius_px=c.rig.disc_radius_px,
-            noise_sigma=c.rig.noise_sigma,
-        )
-        self.camera = open_camera(
-            c.camera.source,
-            rig=rig,
-            pan=pan,
-            rng=self.rng_rig,
-            fps=c.camera.fps,
-            stall_timeout=c.camera.stall_timeout,
-            fail_after=c.rig.fail_after_frames,
-        )
-        self.W = self.camera.width
-        if self.W % 2:
-            raise CameraError(
-                f"camera {self.camera.name} gives an odd width {self.W}; Alg. 1 needs an even W"
-            )
-        self.detector = MotionDetector(
-            self.camera.width,
-            self.camera.height,
-            noise_threshold=c.motion.noise_threshold,
-            moving_fraction=c.motion.moving_fraction,
-            min_pixels=c.motion.min_pixels,
-        )
+        d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
+        self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
+        self.sign, self.W, self.detector = d.sign, d.W, d.detector
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
+        if self.record is not None:
+            self.recorder = TrackerRecorder(self.record, self.camera.fps, self.W,
+                                            c.camera.height)
         # Whole-degree steps are int labels (int64 in the ethogram); others are written as text.
         self.actions = tuple(int(a) if float(a).is_integer() else float(a) for a in c.actions_deg)
 
@@ -326,6 +266,9 @@ class Tracker:
                         self.rewards.append((now, -penalty))
                         self.counts["lost"] += 1
                         pending = None
+            if self.recorder is not None:
+                self.recorder.add(frame, self.detector.j3(), m,
+                                  direction(xs[-2], xs[-1]) if len(xs) >= 2 else None, servo.angle)
             if len(xs) >= 2:
                 x_ab, x_bc = xs[-2], xs[-1]
                 dirn = direction(x_ab, x_bc)  # §9: three consecutive frames
@@ -437,6 +380,8 @@ class Tracker:
                 self.emulator.close()
             if self.camera is not None:
                 self.camera.close()
+            if self.recorder is not None:
+                self.recorder.close()
             if writer is not None:
                 writer.close()
                 if writer.error is not None and status == "complete":
@@ -485,6 +430,8 @@ class Tracker:
             "truth_mean_reward": float(np.mean(self.truth_rewards)) if self.truth_rewards else None,
             "truth_in_view": self.truth_in_view / n if self.truth_rewards else None,
             "lateness": lateness,
+            "record": None if self.recorder is None else {
+                "file": str(self.recorder.path), "frames": self.recorder.frames},
         }
 
 
@@ -499,6 +446,7 @@ def run_tracker(
     scenario_text: str | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
     stop: Any = None,
+    record: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run the tracker in this process and return its summary (for sweeps and tests).
 
@@ -512,6 +460,7 @@ def run_tracker(
         scenario_text: the scenario file's text, for the manifest.
         progress: callback receiving progress counters.
         stop: an event that ends the run early (status ``interrupted``).
+        record: write the annotated camera frames to this ``.mp4``.
 
     Returns:
         The summary: ``status`` (``complete``/``failed``/``interrupted``), ``reason``,
@@ -527,4 +476,5 @@ def run_tracker(
         scenario_text=scenario_text,
         progress=progress,
         stop=stop,
+        record=record,
     ).run(duration)

@@ -251,6 +251,7 @@ class Output(Section):
     ethograms: bool = Field(True, description="Write one Parquet ethogram per episode.")
     trajectory_interval: float = Field(
         1.0, ge=0, le=1e7, description="Sample bot and adversary positions this often (s, 0 or at least 0.01); 0 disables.")
+    events: bool = Field(True, description="Write events.parquet: storms, strikes, faults, attacks, deaths, swarm changes, inspections (docs/ecosystem.md).")
 
     @model_validator(mode="after")
     def _sampling(self) -> Output:

@@ -20,18 +20,23 @@ Rules (App. A, DESIGN.md "The ecosystem"):
   joining a swarm drops its own copy, unless it becomes the leader, in which case the
   swarm takes on the knowledge it brings (§14: "new members can bring experience").
   On a merge, the swarm whose leader is oldest absorbs the others.
+
+The registry holds no controllers: it reports each change as an event
+(:mod:`ecosim.world.boundary`: Formed, Joined, Left, Ended, with bot uids) and whoever
+keeps the learners (:class:`ecosim.world.agents.Controllers`) moves the knowledge.
+Dead bots carry nothing, so they are left out of Left and Ended.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import SwarmRule
+from ecosim.world.boundary import Ended, Event, Formed, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
+from ecosim.world.records import NULL_LOG
 
 __all__ = ["Swarm", "SwarmRegistry"]
 
@@ -65,18 +70,24 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
     return len(roots), lab
 
 
+def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
+    """Where a swarm is, for its events (no position once it has no members)."""
+    if not len(members):
+        return None, None
+    return float(b.x[members].mean()), float(b.y[members].mean())
+
+
 class Swarm:
-    """One swarm: members, leader, controller and the step in progress."""
+    """One swarm: members, leader and the step in flight."""
 
-    __slots__ = ("busy", "ctl", "formed", "id", "leader", "members", "pending")
+    __slots__ = ("busy", "formed", "id", "leader", "members", "step")
 
-    def __init__(self, sid: int, members: np.ndarray, ctl: Any, t: float) -> None:
+    def __init__(self, sid: int, members: np.ndarray, t: float) -> None:
         self.id = sid
         self.members = np.asarray(members, np.int64)
         self.leader = -1
-        self.ctl = ctl
-        #: the decision step awaiting its observe: [s, a, r, pc, t, extra]
-        self.pending: list | None = None
+        #: the decision step awaiting its next state
+        self.step: Step | None = None
         self.busy = False
         self.formed = t
 
@@ -91,9 +102,9 @@ class SwarmRegistry:
         bots: the population.
         rule: min/max size and dispersal time.
         sensor_range: bots within this distance are linked.
-        make_controller: ``make_controller(swarm_id, knowledge_or_None)`` -> Controller.
-        on_end: called with a swarm just before it ceases to exist (its controller's
-            last observe and ``end_episode`` happen there).
+        events: the world's event log; every change is appended to it.
+        on_end: called with a swarm just before it ceases to exist (its step in flight
+            ends there, in state 17).
     """
 
     def __init__(
@@ -101,13 +112,14 @@ class SwarmRegistry:
         bots: Bots,
         rule: SwarmRule,
         sensor_range: float,
-        make_controller: Callable[[int, Any], Any],
+        events: list[Event],
         on_end: Callable[[Swarm], None],
     ) -> None:
+        self.event_log = NULL_LOG
         self.bots = bots
         self.rule = rule
         self.range = float(sensor_range)
-        self.make_controller = make_controller
+        self.events = events
         self.on_end = on_end
         self.swarms: dict[int, Swarm] = {}
         self._next_id = 0
@@ -127,22 +139,32 @@ class SwarmRegistry:
     # -- elementary changes -------------------------------------------------------------
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
-        m = sw.members
-        sw.leader = int(m[np.lexsort((m, self.bots.born[m]))[0]])
+        m, old, b = sw.members, sw.leader, self.bots
+        sw.leader = int(m[np.lexsort((m, b.born[m]))[0]])
+        if 0 <= old != sw.leader:
+            self.event_log.emit("leader_change", self.event_log.now(), b.x[sw.leader],
+                                b.y[sw.leader], swarm=sw.id, leader=b.uid[sw.leader],
+                                other=b.uid[old])
         return sw.leader
 
+    def _uids(self, idx: np.ndarray) -> tuple[int, ...]:
+        return tuple(self.bots.uid[idx].tolist())
+
+    def _carriers(self, idx: np.ndarray) -> tuple[int, ...]:
+        return self._uids(idx[self.bots.alive[idx]])
+
     def create(self, members: np.ndarray, t: float) -> Swarm:
-        """Form a new swarm from lone bots; its controller starts from the leader's knowledge."""
+        """Form a new swarm from lone bots; its learner starts from the leader's knowledge."""
         b = self.bots
         sid = self._next_id
         self._next_id += 1
-        sw = Swarm(sid, np.sort(members), None, t)
+        sw = Swarm(sid, np.sort(members), t)
         leader = self.elect(sw)
-        sw.ctl = self.make_controller(sid, b.knowledge[leader])
-        for i in sw.members.tolist():
-            b.knowledge[i] = None
+        self.events.append(Formed(sid, self._uids(sw.members), int(b.uid[leader]), t))
         b.swarm[sw.members] = sid
         self.swarms[sid] = sw
+        self.event_log.emit("swarm_formed", t, *_centre(b, sw.members), swarm=sid,
+                         size=len(sw.members), leader=b.uid[leader])
         self.stats["swarms_formed"] += 1
         return sw
 
@@ -153,10 +175,7 @@ class SwarmRegistry:
         sw.members = np.union1d(sw.members, newcomers)
         b.swarm[newcomers] = sw.id
         leader = self.elect(sw)
-        if leader in set(newcomers.tolist()) and b.knowledge[leader] is not None:
-            sw.ctl.load_knowledge(b.knowledge[leader])
-        for i in newcomers.tolist():
-            b.knowledge[i] = None
+        self.events.append(Joined(sw.id, self._uids(newcomers), int(b.uid[leader])))
         self.stats["members_joined"] += len(newcomers)
 
     def leave(self, sw: Swarm, leavers: np.ndarray, t: float) -> None:
@@ -166,31 +185,32 @@ class SwarmRegistry:
         if not len(leavers):
             return
         sw.members = np.setdiff1d(sw.members, leavers)
-        snapshot = sw.ctl.knowledge() if sw.ctl is not None else None
+        self.events.append(Left(sw.id, self._carriers(leavers)))
         b.swarm[leavers] = -1
-        for i in leavers.tolist():
-            b.knowledge[i] = snapshot
         self.stats["members_left"] += len(leavers)
         if len(sw.members) < self.rule.min_size:
             self.dissolve(sw, t)
         else:
             self.elect(sw)
 
-    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None) -> None:
+    def dissolve(self, sw: Swarm, t: float, *, absorbed_by: Swarm | None = None,
+                 dispersed: bool = False) -> None:
         """End ``sw``: its members go lone carrying its knowledge (or join ``absorbed_by``)."""
         b = self.bots
+        kind = ("swarm_merged" if absorbed_by else "swarm_dispersed" if dispersed
+                else "swarm_dissolved")
+        self.event_log.emit(kind, t, *_centre(b, sw.members), swarm=sw.id, size=len(sw.members),
+                         **({"other": absorbed_by.id} if absorbed_by else {}))
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
         members = sw.members
+        into = None if absorbed_by is None else absorbed_by.id
+        self.events.append(Ended(sw.id, self._carriers(members), into, t))
+        b.swarm[members] = -1
         if absorbed_by is not None:
-            b.swarm[members] = -1
             self.join(absorbed_by, members)
             self.stats["swarms_merged"] += 1
             return
-        snapshot = sw.ctl.knowledge() if sw.ctl is not None else None
-        b.swarm[members] = -1
-        for i in members.tolist():
-            b.knowledge[i] = snapshot
         self.stats["swarms_dissolved"] += 1
 
     # -- the per-tick update ------------------------------------------------------------
@@ -272,7 +292,7 @@ class SwarmRegistry:
         sids = [s for s in np.unique(b.swarm[group]).tolist() if s >= 0 and s in self.swarms]
         if len(group) > rule.max_size:
             for s in sids:
-                self.dissolve(self.swarms[s], t)
+                self.dissolve(self.swarms[s], t, dispersed=True)
                 self.stats["swarms_dispersed"] += 1
                 self.stats["swarms_dissolved"] -= 1
             b.cooldown_until[group] = t + rule.disperse_time

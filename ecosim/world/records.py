@@ -1,0 +1,373 @@
+"""What the world records for pictures: trajectory samples and the event log.
+
+Two parts, each with its own small interface, so that a hook in the world is one call:
+
+* :class:`EventLog` -- ``events.emit(kind, t, x=None, y=None, **fields)`` adds one row
+  (or one row per element when ``x``/``y``/a field is an array) to ``events.parquet``.
+  :data:`EVENT_KINDS` lists every kind and the fields it carries; an unknown kind or
+  field is a programming error (``ValueError``), so a typo never writes a silent column.
+* :class:`TrajectorySampler` -- a SimPy process that samples every bot and adversary
+  every ``interval`` seconds (long format, one row per body per sample) with what a
+  picture needs: position, support, swarm, leader flag, charge, Table 4 state and the
+  last action; for adversaries, their kind.
+
+Both hand out what they hold as a pyarrow table and forget it (``take()``), so the run
+writes them in pieces (memory stays flat) with the same atomic rules as the ethograms.
+The columns are documented in docs/ecosystem.md ("What a run records").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pyarrow as pa
+import simpy
+
+if TYPE_CHECKING:
+    from ecosim.world.adversaries import Adversaries
+    from ecosim.world.bots import Bots
+    from ecosim.world.swarms import SwarmRegistry
+
+__all__ = [
+    "EVENT_COLUMNS",
+    "EVENT_KINDS",
+    "LONE_STATE",
+    "NULL_LOG",
+    "TRAJECTORY_SCHEMA",
+    "EventLog",
+    "TrajectorySampler",
+]
+
+LONE_STATE = 17  # Table 4: not in a swarm
+
+#: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
+EVENT_COLUMNS: dict[str, pa.DataType] = {
+    "bot": pa.int64(),  # bot uid (the trajectory's id)
+    "swarm": pa.int64(),  # swarm id (the trajectory's swarm, the ethogram's swarm)
+    "other": pa.int64(),  # the other swarm (merged into), or the previous leader uid
+    "leader": pa.int64(),  # leader uid
+    "size": pa.int32(),  # members
+    "tower": pa.int32(),  # tower index (in the order of the scenario's lines)
+    "fault": pa.int32(),  # EMF fault id
+    "adversary": pa.int32(),  # adversary index (the trajectory's id for adversaries)
+    "victims": pa.int32(),  # bots hurt
+    "killed": pa.int32(),  # bots destroyed
+    "dismounted": pa.int32(),  # swarms forced off their wire
+    "episode": pa.int32(),
+    "steps": pa.int32(),  # decision steps observed in the episode
+    "reward": pa.float64(),  # sum of their rewards
+    "cause": pa.string(),  # cause of death: adversary, lightning, wind, dormant
+}
+
+#: kind -> the fields it carries (besides t, and x, y where it has a position).
+EVENT_KINDS: dict[str, tuple[str, ...]] = {
+    "storm_start": (),
+    "storm_end": (),
+    "strike": ("victims", "killed", "dismounted"),
+    "emf_fault": ("fault",),
+    "emf_reported": ("fault", "swarm"),
+    "emf_end": ("fault",),
+    "attack": ("adversary", "victims", "killed"),
+    "death": ("bot", "cause", "swarm"),
+    "arrival": ("bot",),
+    "swarm_formed": ("swarm", "size", "leader"),
+    "swarm_merged": ("swarm", "other", "size"),
+    "swarm_dispersed": ("swarm", "size"),
+    "swarm_dissolved": ("swarm", "size"),
+    "leader_change": ("swarm", "leader", "other"),
+    "inspection": ("tower", "swarm"),
+    "mount": ("swarm", "tower", "size"),
+    "dismount": ("swarm", "size"),
+    "blown_off": ("bot", "swarm"),
+    "episode_end": ("episode", "steps", "reward"),
+}
+
+_BASE = {"t": pa.float64(), "kind": pa.string(), "x": pa.float32(), "y": pa.float32()}
+EVENT_SCHEMA = pa.schema([*_BASE.items(), *EVENT_COLUMNS.items()])
+
+#: The trajectory's columns: the first seven are those of earlier runs.
+TRAJECTORY_SCHEMA = pa.schema([
+    ("t", pa.float64()),
+    ("kind", pa.string()),  # "bot" or the adversary population's kind
+    ("id", pa.int32()),  # bot uid / adversary index
+    ("x", pa.float32()),
+    ("y", pa.float32()),
+    ("z", pa.float32()),
+    ("support", pa.string()),  # ground / tower / wire (adversaries: ground)
+    ("swarm", pa.int32()),  # null: not in a swarm (and for adversaries)
+    ("leader", pa.bool_()),  # null for adversaries
+    ("charge", pa.float32()),  # null for adversaries
+    ("state", pa.int8()),  # Table 4 state in force (17 lone); null: not decided yet
+    ("action", pa.int8()),  # Table 5 action in force; null: not decided yet
+    ("dormant", pa.bool_()),  # shut down; null for adversaries
+])
+
+
+#: Identifier columns: a negative value (the world's "none", e.g. swarm -1) is written null.
+_ID_COLUMNS = ("bot", "swarm", "other", "leader", "tower", "fault", "adversary")
+
+
+class EventLog:
+    """Rows of ``events.parquet``, kept until :meth:`take`.
+
+    Args:
+        clock: returns the simulated time now (for :meth:`now`).
+        enabled: when False, :meth:`emit` records nothing (``output.events: false``).
+    """
+
+    def __init__(self, clock: Callable[[], float] = lambda: 0.0, *, enabled: bool = True) -> None:
+        self._rows: list[tuple[str, Any, Any, Any, dict[str, Any]]] = []
+        self._clock = clock
+        self.enabled = enabled
+        self.count = 0
+
+    def now(self) -> float:
+        """Simulated time now (for parts that do not hold the environment)."""
+        return float(self._clock())
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def emit(self, kind: str, t: float, x: Any = None, y: Any = None, **fields: Any) -> None:
+        """Record an event of ``kind`` at time ``t`` (at ``(x, y)`` if it has a position).
+
+        Arrays (``t``, ``x``, ``y`` or any field) make one row per element; scalars are
+        repeated.
+
+        Raises:
+            ValueError: an unknown kind, or a field the kind does not carry.
+        """
+        allowed = EVENT_KINDS.get(kind)
+        if allowed is None:
+            raise ValueError(f"unknown event kind {kind!r} (known: {', '.join(EVENT_KINDS)})")
+        extra = set(fields) - set(allowed)
+        if extra:
+            raise ValueError(f"event {kind!r} has no field(s) {sorted(extra)} (it has {allowed})")
+        if self.enabled:
+            self._rows.append((kind, t if isinstance(t, np.ndarray) else float(t), x, y, fields))
+
+    def recent(self, since: float) -> EventLog:
+        """A log of the rows kept from time ``since`` on (for a live picture; nothing taken)."""
+        out = EventLog(self._clock)
+        for row in reversed(self._rows):
+            t = row[1]
+            if not isinstance(t, np.ndarray) and t < since:
+                break
+            out._rows.append(row)
+        out._rows.reverse()
+        return out
+
+    def take(self) -> pa.Table:
+        """The rows so far as a table (schema :data:`EVENT_SCHEMA`); then forget them."""
+        rows, self._rows = self._rows, []
+        cols: dict[str, list] = {name: [] for name in EVENT_SCHEMA.names}
+        for kind, t, x, y, fields in rows:
+            n = _length(t, x, y, *fields.values())
+            cols["kind"].extend([kind] * n)
+            cols["t"].extend(_spread(t, n))
+            cols["x"].extend(_spread(x, n))
+            cols["y"].extend(_spread(y, n))
+            for name, col in cols.items():
+                if name in _BASE:
+                    continue
+                v = fields.get(name)
+                if v is None:  # most columns of most rows: no work but the padding
+                    col.extend([None] * n)
+                    continue
+                vals = _spread(v, n)
+                if name in _ID_COLUMNS:
+                    vals = [None if u is None or u < 0 else u for u in vals]
+                col.extend(vals)
+        self.count += len(cols["t"])
+        return pa.table({k: pa.array(v, type=EVENT_SCHEMA.field(k).type) for k, v in cols.items()},
+                        schema=EVENT_SCHEMA)
+
+
+#: What a part holds before the simulation gives it the run's log (records nothing).
+NULL_LOG = EventLog(enabled=False)
+
+
+def _length(*values: Any) -> int:
+    n = 1
+    for v in values:
+        if isinstance(v, (np.ndarray, list, tuple)):
+            n = len(v)
+    return n
+
+
+def _spread(v: Any, n: int) -> list:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return list(v)
+    if isinstance(v, np.generic):
+        v = v.item()
+    return [v] * n
+
+
+class TrajectorySampler:
+    """Samples bots and adversaries every ``interval`` seconds (a SimPy process).
+
+    Args:
+        env: the simulation environment.
+        bots, registry, adversaries: the parts sampled.
+        interval: seconds between samples (0: no samples; :meth:`decided` still works).
+
+    The swarm's Table 4 state and action come from :meth:`decided`, called by the
+    decision step; a lone bot is in state 17 and its action is its rule's (recharge,
+    search, or shut down when dormant).
+    """
+
+    def __init__(self, env: simpy.Environment, bots: Bots, registry: SwarmRegistry,
+                 adversaries: Adversaries, interval: float) -> None:
+        self.env = env
+        self.bots = bots
+        self.registry = registry
+        self.adversaries = adversaries
+        self.interval = float(interval)
+        self.kinds = ["bot", *adversaries.kinds]
+        # by swarm id; the last entry stays -1 (a swarm that has not decided yet)
+        self._state = np.full(64, -1, np.int8)
+        self._action = np.full(64, -1, np.int8)
+        self._chunks: list = []  # raw samples (tuples of arrays), or one built table
+        self._decided: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        if self.interval > 0:
+            env.process(self._run())
+
+    def decided(self, swarm_ids: np.ndarray, s: np.ndarray, a: np.ndarray) -> None:
+        """The swarms ``swarm_ids`` are in states ``s`` and chose actions ``a`` (kept as
+        given and folded in at the next sample: a tick pays only for an append)."""
+        self._decided.append((swarm_ids, s, a))
+        if len(self._decided) > 64:  # no sample for a while (sampling off): stay bounded
+            self._fold()
+
+    def _fold(self) -> None:
+        """Apply the decisions since the last sample, the latest per swarm winning."""
+        if not self._decided:
+            return
+        ids, s, a = (np.concatenate(parts)[::-1] for parts in zip(*self._decided))
+        self._decided.clear()
+        if not len(ids):
+            return
+        ids, last = np.unique(ids, return_index=True)
+        if ids[-1] >= len(self._state) - 1:
+            grow = max(int(ids[-1]) + 2, 2 * len(self._state)) - len(self._state)
+            self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])
+            self._action = np.concatenate([self._action, np.full(grow, -1, np.int8)])
+        self._state[ids] = s[last]
+        self._action[ids] = a[last]
+
+    def _run(self):
+        k = 0
+        while True:
+            self.sample(float(self.env.now))
+            k += 1
+            yield self.env.timeout(k * self.interval - self.env.now)
+
+    def sample(self, t: float) -> None:
+        """Record every living bot and every adversary at time ``t``.
+
+        Only numpy copies here (a sample costs tens of microseconds); the Arrow table is
+        built once per :meth:`take`, for all the samples it hands out.
+        """
+        from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
+
+        self._fold()
+        b, a = self.bots, self.adversaries
+        i = np.flatnonzero(b.alive)
+        sw = b.swarm[i]
+        member = sw >= 0
+        leaders = np.fromiter((s.leader for s in self.registry.swarms.values()), np.int64)
+        is_leader = np.zeros(b.n, bool)
+        is_leader[leaders[leaders >= 0]] = True
+        known = np.where(sw < len(self._state), sw, -1)  # -1: the sentinel, never decided
+        act = b.activity[i]
+        dormant = b.dormant[i]
+        lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
+        self._chunks.append((
+            t, b.uid[i], b.x[i], b.y[i], b.z[i], b.support[i], sw, is_leader[i], b.charge[i],
+            np.where(member, self._state[known], LONE_STATE),
+            np.where(member, self._action[known], lone_action), dormant,
+            a.pop.copy(), a.x.copy(), a.y.copy(),
+        ))
+
+    def peek(self) -> pa.Table:
+        """The samples so far as one table (kept)."""
+        if not self._chunks:
+            return TRAJECTORY_SCHEMA.empty_table()
+        if not isinstance(self._chunks[0], pa.Table) or len(self._chunks) > 1:
+            self._chunks = [self._table(self._chunks)]
+        return self._chunks[0]
+
+    def _table(self, chunks: list) -> pa.Table:
+        from ecosim.world.bots import SUPPORT_NAMES
+
+        tables = [c for c in chunks if isinstance(c, pa.Table)]
+        raw = [c for c in chunks if not isinstance(c, pa.Table)]
+        if raw:
+            tables.append(self._build(raw, SUPPORT_NAMES))
+        return pa.concat_tables(tables).combine_chunks() if len(tables) > 1 else tables[0]
+
+    def _build(self, raw: list[tuple], support_names: tuple[str, ...]) -> pa.Table:
+        cat = np.concatenate
+        n_b = np.array([len(c[1]) for c in raw])
+        n_a = np.array([len(c[12]) for c in raw])
+        t_s = np.array([c[0] for c in raw], float)
+        # per sample: its bots, then its adversaries
+        bot_t, adv_t = np.repeat(t_s, n_b), np.repeat(t_s, n_a)
+        nb, na = int(n_b.sum()), int(n_a.sum())
+        order = np.argsort(np.r_[np.repeat(np.arange(len(raw)), n_b) * 2,
+                                 np.repeat(np.arange(len(raw)), n_a) * 2 + 1], kind="stable")
+
+        def col(k: int, dtype, adv: np.ndarray | None = None) -> np.ndarray:
+            bots = cat([c[k] for c in raw]).astype(dtype, copy=False) if nb else np.zeros(0, dtype)
+            other = np.zeros(na, dtype) if adv is None else adv.astype(dtype, copy=False)
+            return np.r_[bots, other][order]
+
+        adv_x = cat([c[13] for c in raw]) if na else np.zeros(0)
+        adv_y = cat([c[14] for c in raw]) if na else np.zeros(0)
+        adv_kind = 1 + (cat([c[12] for c in raw]) if na else np.zeros(0, np.int64))
+        is_adv = np.r_[np.zeros(nb, bool), np.ones(na, bool)][order]
+        state = col(9, np.int8)
+        undecided = (state < 0) | is_adv
+        swarm = col(6, np.int32)
+        kind = np.r_[np.zeros(nb, np.int32), adv_kind.astype(np.int32)][order]
+        uid_adv = cat([np.arange(len(c[12])) for c in raw]) if na else None
+
+        def masked(v: np.ndarray, mask: np.ndarray) -> pa.Array:
+            return pa.array(v, mask=mask)
+
+        return pa.table({
+            "t": pa.array(np.r_[bot_t, adv_t][order]),
+            "kind": pa.DictionaryArray.from_arrays(pa.array(kind), pa.array(self.kinds))
+            .cast(pa.string()),
+            "id": pa.array(col(1, np.int32, uid_adv)),
+            "x": pa.array(col(2, np.float32, adv_x)),
+            "y": pa.array(col(3, np.float32, adv_y)),
+            "z": pa.array(col(4, np.float32)),
+            "support": pa.DictionaryArray.from_arrays(pa.array(col(5, np.int32)),
+                                                      pa.array(list(support_names)))
+            .cast(pa.string()),
+            "swarm": masked(swarm, (swarm < 0) | is_adv),
+            "leader": masked(col(7, bool), is_adv),
+            "charge": masked(col(8, np.float32), is_adv),
+            "state": masked(state, undecided),
+            "action": masked(col(10, np.int8), undecided),
+            "dormant": masked(col(11, bool), is_adv),
+        }, schema=TRAJECTORY_SCHEMA)
+
+    def snapshot(self, t: float) -> pa.Table:
+        """One sample of the world at ``t``, as a table (the samples kept are untouched)."""
+        kept, self._chunks = self._chunks, []
+        try:
+            self.sample(t)
+            return self.take()
+        finally:
+            self._chunks = kept
+
+    def take(self) -> pa.Table:
+        """The samples so far as one table; then forget them."""
+        table, self._chunks = self.peek(), []
+        return table
