@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ecosim.sweep.kinds import resolve
-from learning.records import MANIFEST, Manifest, atomic_write_bytes
+from learning.records import MANIFEST, Manifest, atomic_write_bytes, strict_json
 
 __all__ = ["TASK_FILE", "execute_task", "run_dir_of", "task_status"]
 
@@ -77,7 +77,7 @@ def _record_failure(task_dir: Path, spec: dict[str, Any], reason: str, tb: str) 
         if m.parent != task_dir:
             data = json.loads(m.read_text())
             data.update(status="failed", reason=reason, traceback=tb)
-            atomic_write_bytes(m, json.dumps(data, indent=2, default=str).encode())
+            atomic_write_bytes(m, strict_json(data, indent=2).encode())
             return str(m.parent)
     manifest = Manifest(task_dir, kind=spec["kind"], method=spec["method"], params=spec["params"],
                         seed=spec["seed"], run_id=spec["run_id"])
@@ -101,7 +101,7 @@ def execute_task(spec: dict[str, Any], task_dir: str) -> dict[str, Any]:
         shutil.rmtree(path)
     path.mkdir(parents=True)
     task = {k: v for k, v in spec.items()}
-    atomic_write_bytes(path / TASK_FILE, json.dumps(task, indent=2, default=str).encode())
+    atomic_write_bytes(path / TASK_FILE, strict_json(task, indent=2).encode())
     t0 = time.perf_counter()
     out: dict[str, Any] = {}
     try:
