@@ -15,6 +15,7 @@ from ecosim.world.boundary import (
     IllegalActionError,
     Step,
     Transition,
+    Transitions,
 )
 
 
@@ -46,7 +47,9 @@ def test_apply_returns_rewards_and_the_next_batch_closes_the_step() -> None:
     sw = w.registry.swarms[0]
     assert isinstance(sw.step, Step) and sw.step.a == T.RECHARGE and sw.step.r == r
     nxt = w.advance()
-    (tr,) = [e for e in nxt.events if isinstance(e, Transition)]
+    # the steps the world closes together come as one Transitions event (arrays)
+    (tr,) = [row for e in nxt.events if isinstance(e, Transitions) for row in e.rows()]
+    assert isinstance(tr, Transition)
     assert (tr.swarm, tr.s, tr.a, tr.r, tr.s_next) == (0, int(b.s[0]), T.RECHARGE, r, int(nxt.s[0]))
     assert nxt.t == pytest.approx(0.2)
 
