@@ -35,6 +35,7 @@ __all__ = [
     "check_range",
     "make",
     "method_names",
+    "method_reference",
     "register",
 ]
 
@@ -62,12 +63,36 @@ def check_range(
     return v
 
 
+_SIMPLE_TYPES: dict[str, tuple[type, ...]] = {
+    "float": (int, float, np.integer, np.floating), "int": (int, np.integer), "bool": (bool,),
+    "str": (str,),
+}
+
+
+def kind_article(kind: str) -> str:
+    """How a message names a value of the simple type ``kind``."""
+    return {"float": "a number", "int": "an integer", "bool": "true or false",
+            "str": "a string"}[kind]
+
+
 @dataclasses.dataclass(frozen=True)
 class Params:
     """Base of every method's hyperparameter dataclass (one docstring line per field)."""
 
     def __post_init__(self) -> None:
-        self.validate()
+        self.validate()  # the method's own checks first: their messages give the range
+        self._check_types()
+
+    def _check_types(self) -> None:
+        """Fields annotated ``float``, ``int``, ``bool`` or ``str`` must hold one (a user's
+        Params get this check for free; ``float`` accepts an integer)."""
+        for f in dataclasses.fields(self):
+            kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+            want = _SIMPLE_TYPES.get(kind)
+            v = getattr(self, f.name)
+            if want is None or (isinstance(v, want) and not (isinstance(v, bool) and kind != "bool")):
+                continue
+            raise ParameterError(f"{f.name!r} must be {kind_article(kind)} (got {v!r})")
 
     def validate(self) -> None:
         """Raise :class:`ParameterError` for any out-of-range field."""
@@ -175,7 +200,7 @@ class Controller(ABC):
         from learning.checkpoint import write_checkpoint
 
         write_checkpoint(path, {
-            "method": self.name,
+            "method": method_reference(type(self)),
             "params": dataclasses.asdict(self.params),
             "knowledge": self.knowledge(),
             "episode": self.ethogram.episode,
@@ -217,18 +242,35 @@ def register(cls: C) -> C:
 
 
 def method_names() -> list[str]:
-    """Sorted names that :func:`make` accepts."""
-    return sorted(_REGISTRY)
+    """Sorted names that :func:`make` accepts: the registered methods and the installed
+    ``ecosim.controllers`` entry points (any ``module:Class`` is accepted too)."""
+    from learning import usermethods
+
+    return sorted({*_REGISTRY, *usermethods.entry_point_names()})
 
 
 def method_class(name: str) -> type[Controller]:
-    """The class registered under ``name``."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
+    """The class behind ``name``: a registered method, an ``ecosim.controllers`` entry
+    point, or a ``module:Class`` reference to a :class:`Controller` subclass."""
+    cls = _REGISTRY.get(name)
+    if cls is not None:
+        return cls
+    from learning import usermethods
+
+    cls = usermethods.resolve(name)
+    if cls is None:
         raise UnknownMethodError(
-            f"unknown learning method {name!r}; known methods: {', '.join(method_names())}"
-        ) from None
+            f"unknown learning method {name!r}; known methods: {', '.join(method_names())}, "
+            f"or 'module:Class' for your own (docs/controllers.md)"
+        )
+    return cls
+
+
+def method_reference(cls: type[Controller]) -> str:
+    """The name :func:`make` knows ``cls`` by: its registered name, else ``module:Class``."""
+    from learning import usermethods
+
+    return cls.name if _REGISTRY.get(cls.name) is cls else usermethods.class_reference(cls)
 
 
 def make_params(name: str, **params: Any) -> Params:
@@ -257,8 +299,8 @@ def make(
     """Build a controller of method ``name`` with hyperparameters ``params``.
 
     Args:
-        name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe`` and the
-            textbook baselines).
+        name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe``, the
+            textbook baselines, installed ``ecosim.controllers``) or ``"module:Class"``.
         seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given).
         rng: the generator to use.
         agent: id for the ethogram's ``agent`` column.

@@ -10,7 +10,9 @@ from typing import Annotated
 
 import typer
 
+from ecosim import usercode
 from ecosim.cli import _tracker_kind  # noqa: F401  (registers the "tracker" run kind)
+from ecosim.cli.run import SetOption
 from ecosim.errors import ScenarioError
 from ecosim.sweep import load_plan, run_sweep
 from ecosim.sweep.engine import CONNECT_TIMEOUT
@@ -37,13 +39,15 @@ def sweep(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     connect_timeout: Annotated[float, typer.Option(
         min=0.1, max=600, help="Seconds to reach --scheduler before giving up.")] = CONNECT_TIMEOUT,
+    sets: SetOption = None,
 ) -> None:
     """Run every run of a sweep that is not complete yet; resumable, one task per run."""
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         print(f"--duration: expected a finite number > 0 (got {duration:g})", file=sys.stderr)
         raise typer.Exit(2)
+    usercode.add_search_paths(file)  # a user's module:Class beside the sweep file, or here
     try:
-        plan = load_plan(file, seeds=seeds, duration=duration)
+        plan = load_plan(file, seeds=seeds, duration=duration, sets=sets or ())
     except ScenarioError as exc:
         for line in exc.problems:
             print(line, file=sys.stderr)
