@@ -21,6 +21,7 @@ from ecosim.scenario.schema import Adversaries as AdversaryConfig
 from ecosim.world.bots import GROUND, Bots
 from ecosim.world.geometry import Geometry
 from ecosim.world.records import NULL_LOG
+from ecosim.world.swarms import TREE_OPTS
 
 __all__ = ["Adversaries"]
 
@@ -92,7 +93,7 @@ class Adversaries:
         hunting = np.zeros(self.n, bool)
         tree = None
         if len(visible):
-            tree = cKDTree(np.column_stack([b.x[visible], b.y[visible]]))
+            tree = cKDTree(np.column_stack([b.x[visible], b.y[visible]]), **TREE_OPTS)
             reach = np.nextafter(float(self.sensor.max()), np.inf)  # query's bound is strict
             d, j = tree.query(np.column_stack([self.x, self.y]), distance_upper_bound=reach)
             hunting = d <= self.sensor
@@ -149,7 +150,7 @@ class Adversaries:
         m = len(x)
         if not self.n or not m:
             return np.full(m, np.inf), np.full(m, -1, np.int64)
-        d, j = cKDTree(np.column_stack([self.x, self.y])).query(
+        d, j = cKDTree(np.column_stack([self.x, self.y]), **TREE_OPTS).query(
             np.column_stack([x, y]), distance_upper_bound=np.nextafter(within, np.inf)
         )
         far = ~np.isfinite(d)

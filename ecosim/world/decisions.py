@@ -33,6 +33,7 @@ high winds, dismount under lightning (``tables.AVOIDS``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -49,6 +50,8 @@ from ecosim.world.swarms import Swarm
 from ecosim.world.weather import Weather
 
 __all__ = ["DecisionStep", "Perception", "Senses"]
+
+_MEMBERS, _LEADER = attrgetter("members"), attrgetter("leader")
 
 _ACTIVITY = np.full(13, IDLE, np.int8)
 _ACTIVITY[[T.SEARCH, T.UNDESIRABLE, T.FLEE]] = MOVE
@@ -131,15 +134,16 @@ class DecisionStep:
         p = Perception()
         p.swarms = swarms
         k = len(swarms)
-        sizes = np.fromiter((len(s.members) for s in swarms), np.int64, k)
-        p.mem = np.concatenate([s.members for s in swarms]) if k else np.zeros(0, np.int64)
+        members = list(map(_MEMBERS, swarms))  # map/attrgetter: no Python frame per swarm
+        sizes = np.fromiter(map(len, members), np.int64, k)
+        p.mem = np.concatenate(members) if k else np.zeros(0, np.int64)
         p.seg = np.repeat(np.arange(k), sizes)
         p.size = sizes
         n = np.maximum(sizes, 1)
         p.charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / n
         p.cx = np.bincount(p.seg, b.x[p.mem], minlength=k) / n
         p.cy = np.bincount(p.seg, b.y[p.mem], minlength=k) / n
-        p.leaders = np.fromiter((s.leader for s in swarms), np.int64, k)
+        p.leaders = np.fromiter(map(_LEADER, swarms), np.int64, k)
         p.mounted = b.support[p.leaders] == WIRE
         p.low = p.charge < cfg.low_charge_threshold
         p.lightning = w.lightning.danger(p.cx, p.cy)

@@ -41,6 +41,9 @@ from ecosim.world.records import NULL_LOG
 __all__ = ["Swarm", "SwarmRegistry"]
 
 _LEVEL_GAP = 1e7  # puts wire bots "far" from ground bots in the neighbour tree
+#: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
+#: about half the time of the default and answers the same queries
+TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
@@ -245,7 +248,7 @@ class SwarmRegistry:
             self.tree = None
             return
         pts = np.column_stack([b.x[idx], b.y[idx], (b.support[idx] == WIRE) * _LEVEL_GAP])
-        self.tree = cKDTree(pts)
+        self.tree = cKDTree(pts, **TREE_OPTS)
         pairs = self.tree.query_pairs(self.range, output_type="ndarray")
         n = len(idx)
         ncomp, lab = components(n, pairs)
@@ -278,10 +281,13 @@ class SwarmRegistry:
             return
         for sid in sorted(split):
             self._split(self.swarms[sid], idx, lab, t)
-        order = np.argsort(lab, kind="stable")
-        bounds = np.concatenate(([0], np.cumsum(size)))
-        for c in np.flatnonzero(~stable).tolist():
-            self._settle(idx[order[bounds[c] : bounds[c + 1]]], t)
+        # only the bots of unstable groups, grouped by label (ascending index within each)
+        unstable = np.flatnonzero(~stable)
+        sel = np.flatnonzero(~stable[lab])
+        order = sel[np.argsort(lab[sel], kind="stable")]
+        bounds = np.concatenate(([0], np.cumsum(size[unstable])))
+        for i, c in enumerate(unstable.tolist()):
+            self._settle(idx[order[bounds[i] : bounds[i + 1]]], t)
 
     def _split(self, sw: Swarm, idx: np.ndarray, lab: np.ndarray, t: float) -> None:
         pos = np.searchsorted(idx, sw.members)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -54,6 +55,8 @@ from ecosim.world.swarms import Swarm, SwarmRegistry
 from ecosim.world.weather import Weather
 
 __all__ = ["COMPONENTS", "World"]
+
+_ID = attrgetter("id")
 
 #: Components with their own random stream, in spawn order (spawn key = (index,)).
 COMPONENTS = (
@@ -278,7 +281,7 @@ class World:
 
     def _begin(self, deciding: list[Swarm], t: float) -> None:
         """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
-        ids = np.fromiter((sw.id for sw in deciding), np.int64, len(deciding))
+        ids = np.fromiter(map(_ID, deciding), np.int64, len(deciding))
         fl = self.inflight
         fl.fit(int(ids.max()) + 1)
         closing = fl.has[ids]
