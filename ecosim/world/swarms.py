@@ -302,7 +302,8 @@ class SwarmRegistry:
 
     def _settle(self, group: np.ndarray, t: float) -> None:
         b, rule = self.bots, self.rule
-        sids = [s for s in np.unique(b.swarm[group]).tolist() if s >= 0 and s in self.swarms]
+        # sorted(set()) on a few ids: np.unique costs ~20x more on arrays this small
+        sids = [s for s in sorted(set(b.swarm[group].tolist())) if s >= 0 and s in self.swarms]
         if len(group) > rule.max_size:
             for s in sids:
                 self.dissolve(self.swarms[s], t, dispersed=True)
