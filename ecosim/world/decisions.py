@@ -150,7 +150,8 @@ class DecisionStep:
         p.winds = np.full(k, w.weather.high_winds(t))
         p.adv_d, p.adv_j = w.adversaries.nearest(p.cx, p.cy, cfg.sensor_range)
         if w.geometry.n_towers:
-            p.tower_d, p.tower_j = w.geometry.nearest_tower(p.cx, p.cy)
+            # every use of the tower is within detect_range of it: search no further
+            p.tower_d, p.tower_j = w.geometry.nearest_tower(p.cx, p.cy, self.detect_range)
         else:
             p.tower_d, p.tower_j = np.full(k, np.inf), np.zeros(k, np.int64)
         p.emf = w.emf.detect(p.cx, p.cy)

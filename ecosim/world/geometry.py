@@ -89,9 +89,16 @@ class Geometry:
         z = self.th[seg] + f * (self.th[seg + 1] - self.th[seg])
         return x, y, z
 
-    def nearest_tower(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(distance on the plane, index) of the nearest tower foot to each point."""
-        d, i = self.tree.query(np.column_stack([x, y]))
+    def nearest_tower(
+        self, x: np.ndarray, y: np.ndarray, within: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(distance on the plane, index) of the nearest tower foot to each point.
+
+        With ``within``, only towers at most that far count (the search stops there, much
+        sooner): points with none get distance inf and index ``n_towers``.
+        """
+        bound = np.inf if within is None else np.nextafter(within, np.inf)  # strict bound
+        d, i = self.tree.query(np.column_stack([x, y]), distance_upper_bound=bound)
         return d, i
 
     def nearest_due_on_line(self, line: np.ndarray, arc: np.ndarray, due: np.ndarray) -> np.ndarray:
