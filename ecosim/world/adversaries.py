@@ -90,6 +90,8 @@ class Adversaries:
         """Move every adversary one step and let the ready ones attack."""
         b, t = self.bots, self.env.now
         visible = np.flatnonzero(b.alive & (b.support == GROUND) & (b.hidden_until <= t))
+        if len(visible):  # only the bots an adversary can reach this step go in the tree
+            visible = visible[self._reachable(b.x[visible], b.y[visible], dt)]
         hunting = np.zeros(self.n, bool)
         tree = None
         if len(visible):
@@ -122,6 +124,32 @@ class Adversaries:
             # only an adversary whose nearest visible bot was within reach can attack
             d_after = np.where(hunting, np.maximum(d - self.speed * dt, 0.0), np.inf)
             self._attack(tree, visible, t, d_after <= self.attack_range)
+
+    def _reachable(self, x: np.ndarray, y: np.ndarray, dt: float) -> np.ndarray:
+        """Mask of the points an adversary may sense or attack this step (a superset).
+
+        Cells of side ``c`` at least the farthest reach (sensor range, or a step plus the
+        attack range); a point within ``c`` of an adversary is in its cell or a
+        neighbouring one, so the nearest bot and the attack hits of every adversary are
+        the same as over all points, and in the same order (a subsequence).  Skipped (all
+        True) when the grid would be large beside the points.
+        """
+        c = 1.01 * max(float(self.sensor.max()),
+                       float((self.attack_range + self.speed * dt).max())) + 1e-6
+        w = self.geometry.width, self.geometry.height
+        nx, ny = int(w[0] // c) + 1, int(w[1] // c) + 1
+        if nx * ny > 8 * (len(x) + self.n) + 4096:
+            return np.ones(len(x), bool)
+        inv, mx, my = 1.0 / c, nx - 1, ny - 1
+        ax = np.minimum(np.maximum((self.x * inv).astype(np.int64), 0), mx) + 1
+        ay = np.minimum(np.maximum((self.y * inv).astype(np.int64), 0), my) + 1
+        occ = np.zeros((ny + 2, nx + 2), bool)  # padded: no neighbour falls off the grid
+        for oy in (-1, 0, 1):
+            for ox in (-1, 0, 1):
+                occ[ay + oy, ax + ox] = True
+        bx = np.minimum(np.maximum((x * inv).astype(np.int64), 0), mx) + 1
+        by = np.minimum(np.maximum((y * inv).astype(np.int64), 0), my) + 1
+        return occ.ravel()[by * (nx + 2) + bx]
 
     def _attack(self, tree: cKDTree, visible: np.ndarray, t: float, near: np.ndarray) -> None:
         ready = np.flatnonzero(near & (t - self.last_attack >= self.attack_interval))
