@@ -21,8 +21,10 @@ from __future__ import annotations
 import datetime as _dt
 import io
 import json
+import math
 import os
 import platform
+import socket
 import sys
 from collections.abc import Mapping
 from importlib import metadata as _md
@@ -33,6 +35,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from learning.errors import EcosimError
 from learning.ethogram import Ethogram
 
 __all__ = [
@@ -40,16 +43,24 @@ __all__ = [
     "ETHOGRAM_SCHEMA",
     "MANIFEST",
     "Manifest",
+    "OutputDirError",
     "RUN_COLUMNS",
+    "abandon_manifest",
     "atomic_save_figure",
     "atomic_write_bytes",
     "atomic_write_table",
     "atomic_write_text",
+    "check_printable",
+    "episodes_on_disk",
     "ethogram_path",
     "fsync_dir",
+    "json_safe",
     "new_run_dir",
     "package_versions",
+    "pid_alive",
     "read_manifest",
+    "run_state",
+    "strict_json",
     "utc_now",
     "with_run_columns",
     "write_ethogram",
@@ -88,11 +99,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file, fsync and rename."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary behind
+        raise
     fsync_dir(path.parent)
 
 
@@ -126,11 +141,15 @@ def atomic_write_table(
         table = table.replace_schema_metadata(md)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        pq.write_table(table, fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     fsync_dir(path.parent)
 
 
@@ -189,6 +208,51 @@ def write_ethogram(
     return path
 
 
+def episodes_on_disk(run_dir: str | Path) -> set[int]:
+    """The episode numbers whose ethogram file exists in ``run_dir`` (never a temporary)."""
+    out: set[int] = set()
+    try:
+        entries = os.scandir(Path(run_dir) / ETHOGRAM_DIR)
+    except OSError:
+        return out
+    with entries:
+        for e in entries:
+            name = e.name
+            if name.startswith("episode-") and name.endswith(".parquet"):
+                try:
+                    out.add(int(name[len("episode-"):-len(".parquet")]))
+                except ValueError:
+                    pass
+    return out
+
+
+class OutputDirError(EcosimError):
+    """The output folder cannot hold a run directory (a file, under a file, read-only)."""
+
+
+def _why_not_a_dir(parent: Path, exc: OSError) -> str:
+    """One line saying why no run directory can be made under ``parent``."""
+    for p in (parent, *parent.parents):
+        if p.exists() and not p.is_dir():
+            where = "is a file" if p == parent else f"is under {p}, which is a file"
+            return f"output folder {parent} {where}; give --out a directory"
+    reason = exc.strerror or str(exc)
+    return f"output folder {parent}: cannot create a run directory there ({reason})"
+
+
+def check_printable(text: str) -> str:
+    """``text`` if every character is printable, else ValueError naming the first one.
+
+    Names (scenario, sweep, tracker) are echoed to terminals and written in file names:
+    a terminal escape sequence in one must be refused, not printed raw.
+    """
+    bad = next((c for c in text if not c.isprintable()), None)
+    if bad is not None:
+        raise ValueError(f"expected printable characters only (got U+{ord(bad):04X} at "
+                         f"position {text.index(bad) + 1})")
+    return text
+
+
 def _slug(text: str, fallback: str) -> str:
     out = "".join(c if c.isalnum() or c in "-_." else "-" for c in text.strip())
     return out.strip("-") or fallback
@@ -204,7 +268,10 @@ def new_run_dir(
     candidate is created with ``mkdir`` (no ``exist_ok``), so concurrent runs never share one.
     """
     parent = Path(parent)
-    parent.mkdir(parents=True, exist_ok=True)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputDirError(_why_not_a_dir(parent, exc)) from None
     now = now or utc_now()
     base = f"{_slug(name, fallback)}-{now:%Y%m%dT%H%M%SZ}"
     for k in range(1, 10_000):
@@ -213,6 +280,8 @@ def new_run_dir(
             path.mkdir()
         except FileExistsError:
             continue
+        except OSError as exc:
+            raise OutputDirError(_why_not_a_dir(parent, exc)) from None
         return path
     raise FileExistsError(f"no free run directory name under {parent} for {base}")
 
@@ -237,6 +306,77 @@ def _now() -> str:
     return utc_now().isoformat(timespec="milliseconds")
 
 
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (strict JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    item = getattr(value, "item", None)  # numpy scalars
+    if callable(item) and getattr(value, "shape", None) == ():
+        return json_safe(item())
+    return value
+
+
+def strict_json(value: Any, **kwargs: Any) -> str:
+    """JSON any strict parser reads: ``null`` for a missing (NaN/inf) number, never ``NaN``."""
+    return json.dumps(json_safe(value), allow_nan=False, default=str, **kwargs)
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine (a zombie counts as gone)."""
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except (OSError, ValueError, OverflowError):
+        return False
+    try:  # a zombie (killed, not yet reaped) is not running
+        with open(f"/proc/{int(pid)}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def run_state(manifest: Mapping[str, Any]) -> str:
+    """The manifest's status, or ``dead`` for a ``running`` run whose process is gone.
+
+    Only a run started on this host can be checked; elsewhere ``running`` is believed.
+    """
+    status = str(manifest.get("status", "unknown"))
+    if status != "running":
+        return status
+    pid, host = manifest.get("pid"), manifest.get("host")
+    if isinstance(pid, int) and host == socket.gethostname() and not pid_alive(pid):
+        return "dead"
+    return status
+
+
+def abandon_manifest(run_dir: str | Path, reason: str) -> bool:
+    """Close a ``running`` manifest whose runner died: ``interrupted``, counts from disk.
+
+    Called by a helper (the writer process) that outlived its runner; returns whether it
+    changed anything.  Never raises.
+    """
+    path = Path(run_dir) / MANIFEST
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or data.get("status") != "running":
+            return False
+        on_disk = episodes_on_disk(run_dir)
+        counts: dict[str, Any] = data["counts"] if isinstance(data.get("counts"), dict) else {}
+        data.update(status="interrupted", ended=_now(), reason=reason,
+                    counts={**counts, "episodes": len(on_disk)})
+        atomic_write_bytes(path, strict_json(data, indent=2).encode())
+    except (OSError, ValueError):
+        return False
+    return True
+
+
 class Manifest:
     """``manifest.json`` of a run, rewritten atomically on every change.
 
@@ -253,6 +393,8 @@ class Manifest:
             "status": "running",
             "started": _now(),
             "ended": None,
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
             "versions": package_versions(),
             "ethogram_schema": ETHOGRAM_SCHEMA,
             "counts": {},
@@ -265,7 +407,7 @@ class Manifest:
         return self.run_dir / MANIFEST
 
     def write(self) -> None:
-        atomic_write_bytes(self.path, json.dumps(self.data, indent=2, default=str).encode())
+        atomic_write_bytes(self.path, strict_json(self.data, indent=2).encode())
 
     def update(self, **fields: Any) -> None:
         """Merge ``fields`` into the manifest and rewrite it."""

@@ -92,8 +92,10 @@ def open_devices(cfg: VisionConfig, *, faster_than_real_time: bool,
             )
             opened.append(emulator)
             port = emulator.port
+        beat = {"heartbeat_s": c.servo.heartbeat_s} if c.servo.protocol == "maestro" else {}
         servo = open_servo(
-            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate
+            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate,
+            **beat,
         )
         opened.append(servo)
         if c.servo.protocol == "maestro" and c.servo.maestro_speed:
@@ -101,6 +103,8 @@ def open_devices(cfg: VisionConfig, *, faster_than_real_time: bool,
         servo.neutral()
         if emulator is not None:
             emulator.drain()
+        if beat:  # a frozen or absent Maestro is found before the run starts
+            servo.check_responds()
         sign = -1.0 if c.servo.invert else 1.0
         pan = (
             (lambda t: sign * emulator.angle_at(t, c.servo.channel))

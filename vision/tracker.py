@@ -389,6 +389,11 @@ class Tracker:
             status, reason = "failed", str(exc)
         except KeyboardInterrupt:
             status, reason = "interrupted", "stopped before the end"
+        except Exception as exc:  # noqa: BLE001 - never leave the manifest saying "running"
+            import traceback
+
+            status, reason = "failed", f"{type(exc).__name__}: {exc}"
+            self.manifest.update(traceback=traceback.format_exc())
         finally:
             if gc_off:
                 gc.enable()

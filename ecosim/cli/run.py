@@ -118,6 +118,11 @@ def prepare(
             raise ScenarioError([ov.blame(mine, p.path, p.message) for p in bad])
     else:
         check_controller(scenario, filename=str(file), located=located)
+    from ecosim.scenario.limits import memory_problems
+
+    too_big = memory_problems(scenario, located)
+    if too_big:
+        raise ScenarioError([p.format(str(file)) for p in too_big])
     if scenario.vision is not None:
         if "vision" in touched:
             _check_vision(scenario.vision, Located(), "--set " + next(
@@ -214,6 +219,13 @@ def _listing(run_dir: Path) -> list[str]:
             if not p.name.startswith(".")]
 
 
+def _mean_reward_text(mr: float, without: int) -> str:
+    text = "n/a" if math.isnan(mr) else f"{mr:.4f} per episode"
+    if without:
+        text += f" ({without} episode{'s' if without != 1 else ''} without a decision left out)"
+    return text
+
+
 def summary(result: RunResult, scenario: Scenario) -> str:
     """The few lines printed when a run ends."""
     mr = result.mean_reward
@@ -223,7 +235,7 @@ def summary(result: RunResult, scenario: Scenario) -> str:
         ("wall time", f"{result.wall_time:.2f} s"),
         ("speed", f"{result.speed:.1f} sim s per wall s"),
         *_stat_lines(result.stats),
-        ("mean reward", "n/a" if math.isnan(mr) else f"{mr:.4f} per episode"),
+        ("mean reward", _mean_reward_text(mr, result.episodes_without_reward)),
         *_state_lines(result.state_steps),
         ("files", f"{result.run_dir}/  ({', '.join(_listing(result.run_dir))})"),
     ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 from pathlib import Path
@@ -14,6 +15,7 @@ from ecosim.cli import _tracker_kind  # noqa: F401  (registers the "tracker" run
 from ecosim.cli.run import SetOption
 from ecosim.errors import ScenarioError
 from ecosim.sweep import load_plan, run_sweep
+from ecosim.sweep.engine import CONNECT_TIMEOUT
 
 __all__ = ["register", "sweep"]
 
@@ -35,9 +37,14 @@ def sweep(
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="Validate and list the runs; run nothing.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    connect_timeout: Annotated[float, typer.Option(
+        min=0.1, max=600, help="Seconds to reach --scheduler before giving up.")] = CONNECT_TIMEOUT,
     sets: SetOption = None,
 ) -> None:
     """Run every run of a sweep that is not complete yet; resumable, one task per run."""
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        print(f"--duration: expected a finite number > 0 (got {duration:g})", file=sys.stderr)
+        raise typer.Exit(2)
     usercode.add_search_paths(file)  # a user's module:Class beside the sweep file, or here
     try:
         plan = load_plan(file, seeds=seeds, duration=duration, sets=sets or ())
@@ -59,7 +66,8 @@ def sweep(
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         result = run_sweep(plan, target, scheduler=scheduler, workers=workers,
-                           dashboard=dashboard, progress=not quiet and sys.stderr.isatty())
+                           dashboard=dashboard, progress=not quiet and sys.stderr.isatty(),
+                           connect_timeout=connect_timeout)
     except KeyboardInterrupt:
         print(f"sweep {plan.sweep.name}: interrupted; run the same command again to resume "
               f"({target}/sweep.json)", file=sys.stderr)
