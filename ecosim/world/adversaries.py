@@ -28,6 +28,9 @@ __all__ = ["Adversaries"]
 _TURN = 0.6  # roaming heading noise (rad per sqrt(s))
 
 
+_GRID_MIN_POINTS = 1000  # fewer bots than this: the hunting tree takes them all
+
+
 class Adversaries:
     """Every adversary of every population.
 
@@ -134,6 +137,8 @@ class Adversaries:
         the same as over all points, and in the same order (a subsequence).  Skipped (all
         True) when the grid would be large beside the points.
         """
+        if len(x) < _GRID_MIN_POINTS:
+            return np.ones(len(x), bool)  # a grid costs more than it saves on few points
         c = 1.01 * max(float(self.sensor.max()),
                        float((self.attack_range + self.speed * dt).max())) + 1e-6
         w = self.geometry.width, self.geometry.height

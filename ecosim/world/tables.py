@@ -202,6 +202,11 @@ for _s, (_low, _danger, _sun, _mnt, _tower) in STATES.items():
             _LUT[int(_low), int(_mnt), _d, _pl, _tw] = _s
 
 
+# plain ints for the hot path (an IntEnum member in np.where is converted on every call)
+_PC_OF_DANGER = np.array([PC.NONE, PC.LIGHTNING, PC.HIGH_WINDS, PC.ADVERSARY], np.int64)
+_PC_EMF, _PC_LOW, _PC_TOWER = int(PC.EMF), int(PC.LOW_ENERGY), int(PC.TOWER)
+
+
 def states_of(
     low: np.ndarray,
     mounted: np.ndarray,
@@ -230,13 +235,12 @@ def states_of(
         np.asarray(plenty_sun, bool).astype(np.int64),
         np.asarray(tower, bool).astype(np.int64),
     ]
-    pc = np.where(danger == 1, PC.LIGHTNING,
-                  np.where(danger == 2, PC.HIGH_WINDS, np.where(danger == 3, PC.ADVERSARY, PC.NONE)))
+    pc = _PC_OF_DANGER[danger]
     quiet = danger == 0
     if emf is not None:
-        pc = np.where(quiet & np.asarray(emf, bool), PC.EMF, pc)
+        pc = np.where(quiet & np.asarray(emf, bool), _PC_EMF, pc)
         quiet = quiet & ~np.asarray(emf, bool)
-    pc = np.where(quiet & low, PC.LOW_ENERGY, np.where(quiet & np.asarray(tower, bool), PC.TOWER, pc))
+    pc = np.where(quiet & low, _PC_LOW, np.where(quiet & np.asarray(tower, bool), _PC_TOWER, pc))
     return s, pc
 
 
