@@ -1,0 +1,77 @@
+"""Instructions the simulation loop executes, this tree against a base revision.
+
+Wall and CPU time on a shared 2-core machine swing by tens of per cent between identical
+runs; instruction counts under ``valgrind --tool=callgrind`` do not depend on the load.
+For each tree this counts one process that builds ``Simulation(storm.yaml)`` and runs it
+to ``--duration`` simulated seconds, minus one that only builds it, so imports and
+set-up cancel.  Slow (valgrind runs Python about 50 times slower): a 60 s run takes a
+minute or two per tree.
+
+Usage:  python bench/count_instructions.py [--base f3d92ad] [--duration 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CHILD = """
+import sys
+from ecosim.scenario import load
+from ecosim.world import Simulation
+sim = Simulation(load("scenarios/{scenario}"))
+if {until} > 0:
+    sim.run(until={until})
+"""
+
+
+def count(tree: Path, scenario: str, until: float) -> int:
+    """Instructions of one child process in ``tree`` (callgrind's 'Collected')."""
+    code = CHILD.format(scenario=scenario, until=until)
+    done = subprocess.run(
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
+         sys.executable, "-c", code],
+        cwd=tree, env={**os.environ, "PYTHONPATH": str(tree), "PYTHONHASHSEED": "0"},
+        capture_output=True, text=True, check=True,
+    )
+    found = re.findall(r"Collected\s*:\s*(\d+)", done.stderr)
+    if not found:
+        raise SystemExit(f"no callgrind count in the output of {tree}:\n{done.stderr[-2000:]}")
+    return int(found[0])
+
+
+def loop_instructions(tree: Path, scenario: str, duration: float) -> int:
+    return count(tree, scenario, duration) - count(tree, scenario, 0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--base", default="main", help="git revision to compare with")
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--scenario", default="storm.yaml")
+    args = ap.parse_args()
+    if shutil.which("valgrind") is None:
+        raise SystemExit("valgrind is not installed (apt-get install valgrind)")
+    with tempfile.TemporaryDirectory() as tmp:
+        base_dir = Path(tmp) / "base"
+        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base_dir), args.base],
+                       cwd=ROOT, check=True)
+        try:
+            ours = loop_instructions(ROOT, args.scenario, args.duration)
+            theirs = loop_instructions(base_dir, args.scenario, args.duration)
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(base_dir)], cwd=ROOT,
+                           check=False)
+    print(f"{args.scenario}, {args.duration:g} s simulated: this tree {ours / 1e9:.3f} G "
+          f"instructions, base {args.base} {theirs / 1e9:.3f} G, ratio {ours / theirs:.3f}")
+
+
+if __name__ == "__main__":
+    main()
