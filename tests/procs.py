@@ -104,3 +104,25 @@ def reaped(proc: subprocess.Popen) -> Iterator[subprocess.Popen]:
             os.killpg(proc.pid, signal.SIGKILL)  # the group outlives its leader
         with contextlib.suppress(Exception):
             proc.communicate(timeout=10)
+
+
+def read_pty(fd: int, proc: subprocess.Popen, timeout: float = 120.0) -> bytes:
+    """Everything ``proc`` writes to the pseudo-terminal ``fd`` until it closes its end,
+    exits, or ``timeout`` seconds pass (whichever is first)."""
+    import select
+
+    data = b""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([fd], [], [], 0.1)
+        if ready:
+            try:
+                chunk = os.read(fd, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not chunk:
+                break
+            data += chunk
+        elif proc.poll() is not None:
+            break
+    return data

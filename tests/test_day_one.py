@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from procs import read_pty
 
 ROOT = Path(__file__).resolve().parents[1]
 ECOSIM = str(Path(sys.executable).with_name("ecosim"))
@@ -26,15 +27,7 @@ def on_a_terminal(*args: str, env: dict) -> str:
     main, sub = pty.openpty()
     proc = subprocess.Popen([ECOSIM, *args], stdout=sub, stderr=sub, env=env)
     os.close(sub)
-    out = b""
-    while True:
-        try:
-            chunk = os.read(main, 4096)
-        except OSError:  # the other end closed
-            break
-        if not chunk:
-            break
-        out += chunk
+    out = read_pty(main, proc, timeout=60)
     proc.wait(timeout=60)
     os.close(main)
     return out.decode()

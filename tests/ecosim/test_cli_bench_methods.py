@@ -10,6 +10,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import pandas as pd
 import pytest
+from procs import read_pty
 
 import learning
 from learning.problems import SUITE
@@ -108,16 +109,8 @@ def test_progress_bar_on_a_terminal(tmp_path: Path) -> None:
          "--episodes", "3", "--evals", "1", "--out", "o"],
         cwd=tmp_path, stdin=slave, stdout=slave, stderr=slave, env={**os.environ, "COLUMNS": "100"})
     os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:  # the child closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
+    data = read_pty(master, proc)
     os.close(master)
     assert proc.wait(timeout=120) == 0
-    text = b"".join(chunks).decode(errors="replace")
+    text = data.decode(errors="replace")
     assert "4/4" in text and "maze" in text and "wrote o/summary.md" in text

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import pty
-import select
 import signal
 import subprocess
 import sys
@@ -16,6 +15,7 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
+from procs import read_pty
 
 import learning
 from ecosim.cli.run import prepare
@@ -120,24 +120,6 @@ def test_sigint_leaves_readable_files_and_an_interrupted_manifest(tmp_path: Path
     assert out.startswith("run interrupted: storm")
 
 
-def _read_pty(fd: int, proc: subprocess.Popen, timeout: float) -> bytes:
-    data = b""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([fd], [], [], 0.1)
-        if ready:
-            try:
-                chunk = os.read(fd, 65536)
-            except OSError:  # the child closed the terminal
-                break
-            if not chunk:
-                break
-            data += chunk
-        elif proc.poll() is not None:
-            break
-    return data
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("quiet", [False, True], ids=["tty", "tty-quiet"])
 def test_progress_bar_only_on_a_terminal(quiet: bool, tmp_path: Path) -> None:
@@ -149,7 +131,7 @@ def test_progress_bar_only_on_a_terminal(quiet: bool, tmp_path: Path) -> None:
                             env={**os.environ, "COLUMNS": "100", "TERM": "xterm"})
     os.close(follower)
     try:
-        shown = _read_pty(leader, proc, timeout=120)
+        shown = read_pty(leader, proc, timeout=120)
         proc.wait(timeout=60)
     finally:
         os.close(leader)
