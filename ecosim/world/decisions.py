@@ -181,15 +181,15 @@ class DecisionStep:
         b, g = w.bots, w.geometry
         k = len(acts)
         effective = np.zeros(k, bool)
-        am = acts[p.seg]
-        b.activity[p.mem] = _ACTIVITY[am]
+        member_acts = acts[p.seg]  # each member's swarm's action
+        b.activity[p.mem] = _ACTIVITY[member_acts]
         # avoid-hazard actions are effective in the danger they avoid
         effective |= _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
-        hide = np.flatnonzero((am == T.HIDE) & ~p.mounted[p.seg])
+        hide = np.flatnonzero((member_acts == T.HIDE) & ~p.mounted[p.seg])
         b.hidden_until[p.mem[hide]] = t + dt
-        shel = np.flatnonzero((am == T.SHELTER) & p.mounted[p.seg])
-        b.shelter_until[p.mem[shel]] = t + dt
+        shelter = np.flatnonzero((member_acts == T.SHELTER) & p.mounted[p.seg])
+        b.shelter_until[p.mem[shelter]] = t + dt
         needs = w.towers.needs(t) if g.n_towers else np.zeros(0, bool)
         # inspect: on the wire at a tower needing it (first swarm to a tower counts)
         on_tower = p.mounted & (p.tower_d <= self.detect_range)
@@ -234,48 +234,49 @@ class DecisionStep:
         ux = np.cos(b.heading[lead])
         uy = np.sin(b.heading[lead])
         dist = np.full(k, sp.ground * dt) * rapid
-        gs = np.flatnonzero(ground & search)
-        if len(gs) and needs.any():
-            tj = np.flatnonzero(needs)
-            d, m = cKDTree(np.column_stack([g.tx[tj], g.ty[tj]])).query(
-                np.column_stack([p.cx[gs], p.cy[gs]])
+        ground_search = np.flatnonzero(ground & search)
+        if len(ground_search) and needs.any():
+            due = np.flatnonzero(needs)
+            cx, cy = p.cx[ground_search], p.cy[ground_search]
+            d, nearest = cKDTree(np.column_stack([g.tx[due], g.ty[due]])).query(
+                np.column_stack([cx, cy])
             )
-            dx, dy = g.tx[tj[m]] - p.cx[gs], g.ty[tj[m]] - p.cy[gs]
+            dx, dy = g.tx[due[nearest]] - cx, g.ty[due[nearest]] - cy
             far = d > 1e-6
-            ux[gs[far]] = dx[far] / d[far]
-            uy[gs[far]] = dy[far] / d[far]
-            dist[gs] = np.minimum(dist[gs], d)
-        fl = np.flatnonzero(ground & (acts == T.FLEE) & (p.adv_j >= 0))
-        if len(fl):
-            ax, ay = w.adversaries.x[p.adv_j[fl]], w.adversaries.y[p.adv_j[fl]]
-            vx, vy = p.cx[fl] - ax, p.cy[fl] - ay
+            ux[ground_search[far]] = dx[far] / d[far]
+            uy[ground_search[far]] = dy[far] / d[far]
+            dist[ground_search] = np.minimum(dist[ground_search], d)
+        fleeing = np.flatnonzero(ground & (acts == T.FLEE) & (p.adv_j >= 0))
+        if len(fleeing):
+            ax, ay = w.adversaries.x[p.adv_j[fleeing]], w.adversaries.y[p.adv_j[fleeing]]
+            vx, vy = p.cx[fleeing] - ax, p.cy[fleeing] - ay
             d = np.maximum(np.hypot(vx, vy), 1e-9)
-            ux[fl], uy[fl] = vx / d, vy / d
+            ux[fleeing], uy[fleeing] = vx / d, vy / d
         moving = ground & _IS_MOVING[acts]
         wander = np.flatnonzero(moving)
         if len(wander):
             b.heading[lead[wander]] += b.rng.normal(0.0, 0.5, len(wander))
-        mm = np.flatnonzero(moving[p.seg] & (b.support[p.mem] == GROUND))
-        if len(mm):
-            sg = p.seg[mm]
-            b.move_ground(p.mem[mm], ux[sg], uy[sg], dist[sg])
+        ground_movers = np.flatnonzero(moving[p.seg] & (b.support[p.mem] == GROUND))
+        if len(ground_movers):
+            swarm_of = p.seg[ground_movers]
+            b.move_ground(p.mem[ground_movers], ux[swarm_of], uy[swarm_of], dist[swarm_of])
         # -- on a wire ------------------------------------------------------------------
-        ws = np.flatnonzero(p.mounted & search)
-        if len(ws):
-            la, larc = b.line[lead[ws]], b.arc[lead[ws]]
-            sign = np.where(np.cos(b.heading[lead[ws]]) >= 0, 1.0, -1.0)
-            step = sp.wire * dt * rapid[ws]
+        wire_search = np.flatnonzero(p.mounted & search)
+        if len(wire_search):
+            line, arc = b.line[lead[wire_search]], b.arc[lead[wire_search]]
+            sign = np.where(np.cos(b.heading[lead[wire_search]]) >= 0, 1.0, -1.0)
+            step = sp.wire * dt * rapid[wire_search]
             if needs.any():
-                diff = g.nearest_due_on_line(la, larc, needs)
+                diff = g.nearest_due_on_line(line, arc, needs)
                 has = np.isfinite(diff)
                 sign = np.where(has, np.sign(diff), sign)
                 step = np.where(has, np.minimum(step, np.abs(diff)), step)
-            end = ((larc + sign * step) <= 0) | ((larc + sign * step) >= g.line_len[la])
-            b.heading[lead[ws[end]]] += np.pi  # turn back at a line's end
+            end = ((arc + sign * step) <= 0) | ((arc + sign * step) >= g.line_len[line])
+            b.heading[lead[wire_search[end]]] += np.pi  # turn back at a line's end
             delta = np.zeros(k)
-            delta[ws] = sign * step
-            in_ws = np.zeros(k, bool)
-            in_ws[ws] = True
-            mw = np.flatnonzero(in_ws[p.seg] & (b.support[p.mem] == WIRE))
-            if len(mw):
-                b.move_wire(p.mem[mw], delta[p.seg[mw]])
+            delta[wire_search] = sign * step
+            in_wire_search = np.zeros(k, bool)
+            in_wire_search[wire_search] = True
+            wire_movers = np.flatnonzero(in_wire_search[p.seg] & (b.support[p.mem] == WIRE))
+            if len(wire_movers):
+                b.move_wire(p.mem[wire_movers], delta[p.seg[wire_movers]])

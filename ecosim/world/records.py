@@ -25,6 +25,8 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
+from ecosim.world.tables import State
+
 if TYPE_CHECKING:
     from ecosim.world.adversaries import Adversaries
     from ecosim.world.bots import Bots
@@ -40,7 +42,7 @@ __all__ = [
     "TrajectorySampler",
 ]
 
-LONE_STATE = 17  # Table 4: not in a swarm
+LONE_STATE = int(State.ALONE)  # Table 4: not in a swarm (17)
 
 #: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
 EVENT_COLUMNS: dict[str, pa.DataType] = {

@@ -52,6 +52,7 @@ from ecosim.world.lone import LoneBots
 from ecosim.world.records import EventLog, TrajectorySampler
 from ecosim.world.strike_effects import StrikeEffects
 from ecosim.world.swarms import Swarm, SwarmRegistry
+from ecosim.world.tables import State
 from ecosim.world.weather import Weather
 
 __all__ = ["COMPONENTS", "World"]
@@ -72,6 +73,7 @@ COMPONENTS = (
 )
 
 _NO_INT = np.zeros(0, np.int64)
+_ALONE = np.array([State.ALONE], np.int64)  # the next state of a swarm that ends
 
 
 class World:
@@ -282,9 +284,8 @@ class World:
     def _begin(self, deciding: list[Swarm], t: float) -> None:
         """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
         ids = np.fromiter(map(_ID, deciding), np.int64, len(deciding))
-        fl = self.inflight
-        fl.fit(int(ids.max()) + 1)
-        closing = fl.has[ids]
+        self.inflight.fit(int(ids.max()) + 1)
+        closing = self.inflight.has[ids]
         self._count(ids[closing])
         p = self.decisions.perceive(deciding, t)
         if closing.any():
@@ -332,17 +333,17 @@ class World:
 
     def _swarm_ended(self, sw: Swarm) -> None:
         """A swarm ceases to exist: its step in flight ends in state 17."""
-        fl = self.inflight
-        if sw.id < len(fl.has) and fl.has[sw.id]:
+        has = self.inflight.has
+        if sw.id < len(has) and has[sw.id]:
             ids = np.array([sw.id], np.int64)
             self._count(ids)
-            self._close(ids, np.array([17], np.int64))
+            self._close(ids, _ALONE)
 
     def _episode_end(self, index: int, start: float, end: float) -> None:
-        fl, swarms = self.inflight, self.registry.swarms
+        inflight, swarms = self.inflight, self.registry.swarms
         ids = np.fromiter(swarms, np.int64, len(swarms))
-        fl.fit(int(ids.max()) + 1 if len(ids) else 0)
-        ready = ids[fl.has[ids]]
+        inflight.fit(int(ids.max()) + 1 if len(ids) else 0)
+        ready = ids[inflight.has[ids]]
         if len(ready):
             p = self.decisions.perceive([swarms[i] for i in ready.tolist()], self.env.now)
             self._count(ready)
