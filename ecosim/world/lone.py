@@ -14,12 +14,14 @@ head away from where the swarm was.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.bots import GROUND, MOVE, RECHARGE, TOWER, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.swarms import SwarmRegistry
+from ecosim.world.swarms import TREE_OPTS, SwarmRegistry
 
+_LEVEL_GAP = 1e7  # puts wire bots "far" from ground bots in the tree
 __all__ = ["LoneBots"]
 
 
@@ -30,7 +32,7 @@ class LoneBots:
         bots: the population.
         cfg: the scenario's ``bots`` section (threshold, speeds).
         geometry: line lengths (turning back at a line's end).
-        registry: its neighbour tree (last tick's links) tells who detects whom.
+        registry: its grid (this tick's links) tells who detects whom.
         dt: the decision step (s).
     """
 
@@ -77,24 +79,29 @@ class LoneBots:
     def _toward_bots(self, mv: np.ndarray, ux: np.ndarray, uy: np.ndarray) -> None:
         """Point lone searchers ``mv`` at the nearest other bot they detect (in place)."""
         reg, b = self.registry, self.bots
-        if reg.tree is None or len(reg.tree_idx) < 2 or not len(mv):
+        grid, linked = reg.grid, reg.grid_idx
+        if grid is None or len(linked) < 2 or not len(mv):
             return
-        pos = np.searchsorted(reg.tree_idx, mv)
-        last = len(reg.tree_idx) - 1
-        ok = (pos < len(reg.tree_idx)) & (reg.tree_idx[np.minimum(pos, last)] == mv)
+        pos = np.searchsorted(linked, mv)
+        last = len(linked) - 1
+        ok = (pos < len(linked)) & (linked[np.minimum(pos, last)] == mv)
         # only a bot whose group holds others can detect one (a lone bot in a group of one
         # sees nobody in range: with min_size 2 that is every lone bot once swarms formed)
-        ok &= reg.tree_group[np.minimum(pos, last)] >= 2
+        ok &= reg.grid_group[np.minimum(pos, last)] >= 2
         if not ok.any():
             return
         rows = np.flatnonzero(ok)
-        d, j = reg.tree.query(
-            reg.tree.data[pos[rows]], k=2, distance_upper_bound=np.nextafter(reg.range, np.inf)
-        )
-        seen = np.isfinite(d[:, 1]) & (d[:, 1] > 1.0)
+        bound = np.nextafter(reg.range, np.inf)
+        d, j, exact = grid.second_nearest(pos[rows], bound)
+        if not exact:  # two bots tie for nearest: the one a k-d tree names, as before
+            pts = np.column_stack([grid.x, grid.y, grid.level * _LEVEL_GAP])
+            tree = cKDTree(pts, **TREE_OPTS)
+            d, j = tree.query(pts[pos[rows]], k=2, distance_upper_bound=bound)
+            d, j = d[:, 1], j[:, 1]
+        seen = np.isfinite(d) & (d > 1.0)
         if not seen.any():
             return
-        rows, other = rows[seen], reg.tree_idx[j[seen, 1]]
+        rows, other = rows[seen], linked[j[seen]]
         vx, vy = b.x[other] - b.x[mv[rows]], b.y[other] - b.y[mv[rows]]
         n = np.maximum(np.hypot(vx, vy), 1e-9)
         ux[rows], uy[rows] = vx / n, vy / n

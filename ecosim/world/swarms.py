@@ -2,9 +2,9 @@
 
 Rules (App. A, DESIGN.md "The ecosystem"):
 
-* Bots within sensor range of each other are linked; a connected group (scipy cKDTree
-  pairs + :func:`components`, array hook-and-compress, rebuilt every tick for all bots
-  at once) of at least ``min_size`` bots is a swarm.  Only bots at the same level are
+* Bots within sensor range of each other are linked; a connected group (pairs from a
+  :class:`~ecosim.world.grid.CellGrid` + :func:`components`, array hook-and-compress,
+  rebuilt every tick for all bots at once) of at least ``min_size`` bots is a swarm.  Only bots at the same level are
   linked (on the ground, or on wires); shut-down bots, bots climbing, and bots moving
   apart after a dispersal are not.
 * A group holding several swarms merges into one; lone bots in a swarm's group join it.
@@ -30,17 +30,17 @@ Dead bots carry nothing, so they are left out of Left and Ended.
 from __future__ import annotations
 
 from collections.abc import Callable
+
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
+from ecosim.world.grid import CellGrid
 from ecosim.world.records import NULL_LOG
 
 __all__ = ["Swarm", "SwarmRegistry"]
 
-_LEVEL_GAP = 1e7  # puts wire bots "far" from ground bots in the neighbour tree
 #: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
 #: about half the time of the default and answers the same queries
 TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
@@ -141,10 +141,11 @@ class SwarmRegistry:
             "members_left": 0,
             "members_joined": 0,
         }
-        # last tick's neighbour tree over the linked bots (reused by lone-bot search)
-        self.tree: cKDTree | None = None
-        self.tree_idx = np.zeros(0, np.int64)
-        self.tree_group = np.zeros(0, np.int64)
+        # this tick's grid over the linked bots (reused by the lone bots' search), the
+        # linked bots (ascending) and the size of each one's group
+        self.grid: CellGrid | None = None
+        self.grid_idx = np.zeros(0, np.int64)
+        self.grid_group = np.zeros(0, np.int64)
 
     # -- elementary changes -------------------------------------------------------------
     def elect(self, sw: Swarm) -> int:
@@ -243,18 +244,18 @@ class SwarmRegistry:
         # members of a climbing (busy) swarm are all on a tower, so they are not linked
         linked = b.alive & ~b.dormant & (b.cooldown_until <= t) & (b.support != TOWER)
         idx = np.flatnonzero(linked)
-        self.tree_idx = idx
+        self.grid_idx = idx
         if not len(idx):
-            self.tree = None
+            self.grid = None
             return
-        pts = np.column_stack([b.x[idx], b.y[idx], (b.support[idx] == WIRE) * _LEVEL_GAP])
-        self.tree = cKDTree(pts, **TREE_OPTS)
-        pairs = self.tree.query_pairs(self.range, output_type="ndarray")
+        # only bots at the same level are linked: the grid keeps ground and wires apart
+        self.grid = CellGrid(b.x[idx], b.y[idx], b.support[idx] == WIRE, self.range)
+        pairs = self.grid.pairs(self.range)
         n = len(idx)
         ncomp, lab = components(n, pairs)
         sw_of = b.swarm[idx]
         size = np.bincount(lab, minlength=ncomp)
-        self.tree_group = size[lab]  # size of each linked bot's group
+        self.grid_group = size[lab]  # size of each linked bot's group
         cmin = np.full(ncomp, np.iinfo(np.int64).max)
         cmax = np.full(ncomp, -2, np.int64)
         np.minimum.at(cmin, lab, sw_of)

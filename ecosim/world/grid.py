@@ -1,0 +1,158 @@
+"""A uniform grid (cell list) over points, built once per tick in a few numpy passes.
+
+The swarm registry links the bots within sensor range of each other, and lone bots head
+for the nearest one they detect; both ask the same question of the same points, so one
+grid, of cells at least the range wide, answers both.  A point within the range of
+another is in the same cell or a neighbouring one, so only those candidates are
+measured.  Points carry a level (ground 0, wire 1): cells of different levels are never
+neighbours, as a large height gap between the levels would make them in a tree.
+
+The answers are those of ``scipy.spatial.cKDTree`` over the same points (``(x, y,
+level x gap)``), computed the same way (squared distances ``dx*dx + dy*dy`` compared
+with the squared bound), so a world that used the tree before draws the same numbers:
+:meth:`CellGrid.pairs` is ``query_pairs(r)`` (distance at most ``r``) and
+:meth:`CellGrid.second_nearest` is column 1 of ``query(points, k=2,
+distance_upper_bound=nextafter(r, inf))`` for points of the grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["CellGrid"]
+
+_NO_PAIRS = np.zeros((0, 2), np.int64)
+
+
+def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(which range, value) for every value of the ranges ``[start, start + length)``."""
+    which = np.repeat(np.arange(len(lengths)), lengths)
+    offset = np.cumsum(lengths) - lengths
+    return which, starts[which] + (np.arange(len(which)) - offset[which])
+
+
+class CellGrid:
+    """Points ``(x, y)`` at ``level`` sorted into square cells of side ``side``.
+
+    Args:
+        x, y: positions.
+        level: 0 or 1 per point; points of different levels are never near.
+        side: the cell side, at least the largest distance asked about.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, level: np.ndarray, side: float) -> None:
+        n = len(x)
+        self.n = n
+        self.x, self.y, self.level = x, y, level
+        self.side = float(side)
+        if not n:
+            self.order = self.start = self.count = self.cell = np.zeros(0, np.int64)
+            self.keys = np.zeros(0, np.int64)
+            self.nx = 3
+            return
+        inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
+        ix = np.floor(x * inv).astype(np.int64)
+        iy = np.floor(y * inv).astype(np.int64)
+        ix -= ix.min()
+        iy -= iy.min()
+        # one empty column and row on every side: a neighbour offset never wraps around
+        nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
+        key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
+        order = np.argsort(key, kind="stable")
+        sk = key[order]
+        first = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
+        self.nx = nx
+        self.order = order  # points by cell (ascending index within a cell)
+        self.keys = sk[first]  # occupied cells, ascending
+        self.start = first  # where each occupied cell's points begin in ``order``
+        self.count = np.diff(np.append(first, n))
+        # the occupied cell of every point, in sorted order
+        self.cell = np.repeat(np.arange(len(first)), self.count)
+        self.xs, self.ys = x[order], y[order]
+
+    def pairs(self, r: float) -> np.ndarray:
+        """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
+        if self.n < 2:
+            return _NO_PAIRS
+        keys, start, count = self.keys, self.start, self.count
+        # the occupied cells next to each occupied cell, half the neighbourhood (each pair
+        # of cells once): the east one, then the three above (cells are sorted by row, so
+        # those are the next entries after the first occupied cell at or after north-west)
+        last = len(keys) - 1
+        cells = np.arange(len(keys))
+        east = np.minimum(cells + 1, last)
+        a = [np.flatnonzero(keys[east] == keys + 1)]
+        b = [a[0] + 1]
+        north_west = np.searchsorted(keys, keys + (self.nx - 1))
+        for k in range(3):
+            c = np.minimum(north_west + k, last)
+            gap = keys[c] - keys - (self.nx - 1)
+            ok = np.flatnonzero((gap >= 0) & (gap <= 2) & (north_west + k <= last))
+            a.append(ok)
+            b.append(c[ok])
+        a, b = np.concatenate(a), np.concatenate(b)
+        # the points of cell a, each against every point of cell b
+        pair, p = _ranges(start[a], count[a])
+        b = b[pair]
+        each, q = _ranges(start[b], count[b])
+        p = p[each]
+        # within a cell: each point against the ones after it
+        multi = np.flatnonzero(count > 1)
+        _, p_in = _ranges(start[multi], count[multi])
+        after = np.repeat(start[multi] + count[multi], count[multi]) - p_in - 1
+        each, q_in = _ranges(p_in + 1, after)
+        p_in = p_in[each]
+        p, q = np.concatenate((p, p_in)), np.concatenate((q, q_in))
+        dx = self.xs[p] - self.xs[q]
+        dy = self.ys[p] - self.ys[q]
+        near = dx * dx + dy * dy <= r * r
+        i, j = self.order[p[near]], self.order[q[near]]
+        return np.column_stack([np.minimum(i, j), np.maximum(i, j)])
+
+    def second_nearest(
+        self, points: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """For grid points ``points``: (distance, index) of the second nearest grid point
+        (the point itself being the nearest) closer than ``bound`` (inf/n beyond it), and
+        whether that is the tree's answer too: False when two points at different places
+        tie for second (which one a tree names depends on its layout)."""
+        m = len(points)
+        dist, idx = np.full(m, np.inf), np.full(m, self.n, np.int64)
+        if not m or self.n < 2:
+            return dist, idx, True
+        keys, start, count = self.keys, self.start, self.count
+        at_sorted = np.empty(self.n, np.int64)
+        at_sorted[self.order] = np.arange(self.n)
+        mine = keys[self.cell[at_sorted[points]]]
+        # the nine cells around each point: three rows of three consecutive cells
+        starts, lengths = [], []
+        last = len(keys) - 1
+        for row in (-self.nx, 0, self.nx):
+            west = np.searchsorted(keys, mine + (row - 1))
+            for k in range(3):
+                c = np.minimum(west + k, last)
+                gap = keys[c] - mine - (row - 1)
+                ok = (gap >= 0) & (gap <= 2) & (west + k <= last)
+                starts.append(start[c])
+                lengths.append(np.where(ok, count[c], 0))
+        which, q = _ranges(np.concatenate(starts), np.concatenate(lengths))
+        row = which % m
+        dx = self.x[points[row]] - self.xs[q]
+        dy = self.y[points[row]] - self.ys[q]
+        d2 = dx * dx + dy * dy
+        inside = d2 < bound * bound
+        row, q, d2 = row[inside], q[inside], d2[inside]
+        by = np.lexsort((d2, row))
+        row, q, d2 = row[by], q[by], d2[by]
+        n_in = np.bincount(row, minlength=m)
+        at = (np.cumsum(n_in) - n_in + 1)[n_in >= 2]
+        dist[n_in >= 2] = np.sqrt(d2[at])
+        idx[n_in >= 2] = self.order[q[at]]
+        # another candidate as near as the second, somewhere else: the tree's pick is its own
+        has = n_in >= 2
+        second = np.full(m, -1.0)
+        second[has] = d2[at]
+        sx, sy = np.zeros(m), np.zeros(m)
+        sx[has], sy[has] = self.xs[q[at]], self.ys[q[at]]
+        tie = (d2 == second[row]) & ((self.xs[q] != sx[row]) | (self.ys[q] != sy[row]))
+        return dist, idx, not tie.any()

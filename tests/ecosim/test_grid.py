@@ -1,0 +1,91 @@
+"""The cell grid answers what the k-d tree answered, pair for pair (ecosim.world.grid)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from ecosim.world.grid import CellGrid
+
+R = 30.0
+GAP = 1e7  # the height gap the tree used to keep ground and wire bots apart
+
+
+def _tree(x, y, level):
+    return cKDTree(np.column_stack([x, y, level * GAP]), balanced_tree=False,
+                   compact_nodes=False)
+
+
+def _clustered(seed: int, n: int, side: float):
+    """Swarm-like clumps of 1-9 points, some points doubled, a third on the wires."""
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, 10, n)
+    sizes = sizes[: np.searchsorted(np.cumsum(sizes), n) + 1]
+    cx, cy = rng.uniform(0, side, len(sizes)), rng.uniform(0, side, len(sizes))
+    x = np.repeat(cx, sizes)[:n] + rng.normal(0, 10, n)
+    y = np.repeat(cy, sizes)[:n] + rng.normal(0, 10, n)
+    dup = rng.choice(n, n // 20)
+    x[dup], y[dup] = x[(dup + 1) % n], y[(dup + 1) % n]
+    return x, y, (rng.random(n) < 0.3).astype(np.int8)
+
+
+@pytest.mark.parametrize(("seed", "n", "side"), [(0, 2, 10.0), (1, 50, 100.0),
+                                                 (2, 2000, 1000.0), (3, 5000, 20000.0)])
+def test_pairs_are_the_trees(seed: int, n: int, side: float) -> None:
+    """Every pair within R, each once as (i < j), the same set as query_pairs."""
+    x, y, level = _clustered(seed, n, side)
+    want = _tree(x, y, level).query_pairs(R, output_type="ndarray")
+    got = CellGrid(x, y, level, R).pairs(R)
+    assert len(got) == len(want) > 0
+    assert (got[:, 0] < got[:, 1]).all()
+    assert set(map(tuple, got.tolist())) == set(map(tuple, want.tolist()))
+
+
+def test_pairs_at_exactly_the_range_count() -> None:
+    """Points exactly R apart are linked (at most R, as the tree has it): a 20 x 20
+    lattice of spacing R has 2 x 20 x 19 such pairs and no diagonal ones."""
+    x, y = np.meshgrid(np.arange(20) * R, np.arange(20) * R)
+    x, y = x.ravel() + 1234.5, y.ravel()
+    level = np.zeros(len(x), np.int8)
+    got = CellGrid(x, y, level, R).pairs(R)
+    assert len(got) == 2 * 20 * 19
+    assert len(CellGrid(x, y, np.ones(len(x), np.int8), R).pairs(R)) == 2 * 20 * 19
+
+
+def test_levels_never_pair() -> None:
+    """A ground point and a wire point at the same place are not neighbours."""
+    x, y = np.array([5.0, 5.0, 6.0]), np.array([5.0, 5.0, 5.0])
+    got = CellGrid(x, y, np.array([0, 1, 0], np.int8), R).pairs(R)
+    assert got.tolist() == [[0, 2]]
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_second_nearest_is_the_trees(seed: int) -> None:
+    """Distance and place of each point's nearest other point within R, as the tree's
+    second neighbour (k=2); a tie between different places is flagged, never guessed."""
+    x, y, level = _clustered(seed, 3000, 3000.0)
+    rng = np.random.default_rng(seed)
+    q = rng.choice(len(x), 400, replace=False)
+    bound = np.nextafter(R, np.inf)
+    tree = _tree(x, y, level)
+    d, j = tree.query(tree.data[q], k=2, distance_upper_bound=bound)
+    got_d, got_j, exact = CellGrid(x, y, level, R).second_nearest(q, bound)
+    assert exact
+    np.testing.assert_array_equal(got_d, d[:, 1])
+    found = np.isfinite(got_d)
+    assert found.sum() > 100 and (~found).sum() > 10
+    # a doubled point may be named by either copy: the same place either way
+    np.testing.assert_array_equal(x[got_j[found]], x[j[found, 1]])
+    np.testing.assert_array_equal(y[got_j[found]], y[j[found, 1]])
+
+
+def test_second_nearest_flags_a_tie() -> None:
+    """Two others exactly as near, at different places: not exact (the caller asks a tree)."""
+    x, y = np.array([0.0, 10.0, -10.0, 100.0]), np.zeros(4)
+    level = np.zeros(4, np.int8)
+    d, _, exact = CellGrid(x, y, level, R).second_nearest(np.array([0, 3]), R)
+    assert not exact
+    assert d.tolist() == [10.0, np.inf]
+    d, j, exact = CellGrid(x[:2], y[:2], level[:2], R).second_nearest(np.array([0, 1]), R)
+    assert exact and d.tolist() == [10.0, 10.0] and j.tolist() == [1, 0]
