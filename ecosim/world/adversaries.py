@@ -4,7 +4,8 @@ drain charge and can destroy bots (App. A: "attacks by animals").
 All adversaries of all populations move in one vectorised step, a SimPy process that
 runs half a decision step after each world tick (so adversaries act between swarm
 decisions).  A hunting adversary heads for the nearest visible bot on the ground
-(cKDTree over those bots, one batched query); the others roam on a correlated random
+(a :class:`~ecosim.world.grid.CellGrid` over those bots, one batched query; the same grid
+finds the victims of every attack); the others roam on a correlated random
 walk and turn back at the world's edge.  An adversary attacks at most once per
 ``attack_interval``: every visible ground bot within ``attack_range`` loses
 ``attack_drain`` charge and is destroyed with ``kill_chance``.  Bots that hide are
@@ -19,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Adversaries as AdversaryConfig
 from ecosim.world.bots import GROUND, Bots
+from ecosim.world.grid import CellGrid
 from ecosim.world.geometry import Geometry
 from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import TREE_OPTS
@@ -93,14 +95,17 @@ class Adversaries:
         """Move every adversary one step and let the ready ones attack."""
         b, t = self.bots, self.env.now
         visible = np.flatnonzero(b.alive & (b.support == GROUND) & (b.hidden_until <= t))
-        if len(visible):  # only the bots an adversary can reach this step go in the tree
-            visible = visible[self._reachable(b.x[visible], b.y[visible], dt)]
         hunting = np.zeros(self.n, bool)
-        tree = None
+        grid = None
         if len(visible):
-            tree = cKDTree(np.column_stack([b.x[visible], b.y[visible]]), **TREE_OPTS)
-            reach = np.nextafter(float(self.sensor.max()), np.inf)  # query's bound is strict
-            d, j = tree.query(np.column_stack([self.x, self.y]), distance_upper_bound=reach)
+            # cells as wide as the farthest reach: an adversary's nearest bot and its
+            # attack's victims are in its cell or a neighbouring one
+            grid = CellGrid(b.x[visible], b.y[visible], np.zeros(len(visible), np.int8),
+                            self._reach(dt))
+            reach = np.nextafter(float(self.sensor.max()), np.inf)  # the tree's bound is strict
+            d, j, exact = grid.nearest(self.x, self.y, reach)
+            if not exact:  # two bots tie for nearest: the one the k-d tree names, as before
+                d, j = self._tree_nearest(visible, dt, reach)
             hunting = d <= self.sensor
         if hunting.any():
             h = np.flatnonzero(hunting)
@@ -123,10 +128,25 @@ class Adversaries:
             self.heading[r[out_x]] = np.pi - self.heading[r[out_x]]
             self.heading[r[out_y]] = -self.heading[r[out_y]]
             self.x[r], self.y[r] = self.geometry.clip_xy(nx, ny)
-        if tree is not None:
+        if grid is not None:
             # only an adversary whose nearest visible bot was within reach can attack
             d_after = np.where(hunting, np.maximum(d - self.speed * dt, 0.0), np.inf)
-            self._attack(tree, visible, t, d_after <= self.attack_range)
+            self._attack(grid, visible, t, d_after <= self.attack_range)
+
+    def _reach(self, dt: float) -> float:
+        """The farthest an adversary senses or attacks in a step of ``dt``."""
+        return max(float(self.sensor.max()), float((self.attack_range + self.speed * dt).max()))
+
+    def _tree_nearest(
+        self, visible: np.ndarray, dt: float, reach: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(distance, index into ``visible``) of each adversary's nearest bot as the k-d
+        tree over the reachable bots names it (for a tie between two bots)."""
+        b = self.bots
+        sub = np.flatnonzero(self._reachable(b.x[visible], b.y[visible], dt))
+        tree = cKDTree(np.column_stack([b.x[visible[sub]], b.y[visible[sub]]]), **TREE_OPTS)
+        d, j = tree.query(np.column_stack([self.x, self.y]), distance_upper_bound=reach)
+        return d, np.append(sub, len(visible))[j]
 
     def _reachable(self, x: np.ndarray, y: np.ndarray, dt: float) -> np.ndarray:
         """Mask of the points an adversary may sense or attack this step (a superset).
@@ -139,8 +159,7 @@ class Adversaries:
         """
         if len(x) < _GRID_MIN_POINTS:
             return np.ones(len(x), bool)  # a grid costs more than it saves on few points
-        c = 1.01 * max(float(self.sensor.max()),
-                       float((self.attack_range + self.speed * dt).max())) + 1e-6
+        c = 1.01 * self._reach(dt) + 1e-6
         w = self.geometry.width, self.geometry.height
         nx, ny = int(w[0] // c) + 1, int(w[1] // c) + 1
         if nx * ny > 8 * (len(x) + self.n) + 4096:
@@ -156,17 +175,59 @@ class Adversaries:
         by = np.minimum(np.maximum((y * inv).astype(np.int64), 0), my) + 1
         return occ.ravel()[by * (nx + 2) + bx]
 
-    def _attack(self, tree: cKDTree, visible: np.ndarray, t: float, near: np.ndarray) -> None:
+    def _attack(self, grid: CellGrid, visible: np.ndarray, t: float, near: np.ndarray) -> None:
         ready = np.flatnonzero(near & (t - self.last_attack >= self.attack_interval))
         if not len(ready):
             return
-        hits_of = tree.query_ball_point(
-            np.column_stack([self.x[ready], self.y[ready]]), self.attack_range[ready]
-        )
-        for a, hits in zip(ready.tolist(), hits_of):
-            if not hits:
-                continue
-            victims = visible[np.asarray(hits, np.int64)]
+        row, hit = grid.within(self.x[ready], self.y[ready], self.attack_range[ready])
+        if not len(hit):
+            return
+        victims = visible[hit]
+        attacker = ready[row]
+        sv = np.sort(victims)
+        twice = bool((sv[1:] == sv[:-1]).any())  # a bot attacked by two adversaries
+        state = self.rng.bit_generator.state if twice else None
+        # one draw of every kill chance is the draws one attack at a time, in the same
+        # order, as long as no attack kills a bot a later one would hit
+        kill = self.rng.random(len(victims)) < self.kill_chance[attacker]
+        if twice and kill.any():  # it may: the attacks one at a time from the same draws
+            self.rng.bit_generator.state = state
+            self._attack_each(ready, row, victims, t)
+            return
+        b = self.bots
+        first = np.flatnonzero(np.concatenate(([True], row[1:] != row[:-1])))
+        a = attacker[first]
+        self.last_attack[a] = t
+        self.attacks += len(a)
+        drain = self.attack_drain[attacker]
+        if twice:  # each bot's drains in the order of the attacks, one attack at a time
+            by = np.argsort(victims, kind="stable")
+            v = victims[by]
+            group = np.flatnonzero(np.concatenate(([True], v[1:] != v[:-1])))
+            rank = np.empty(len(v), np.int64)
+            rank[by] = np.arange(len(v)) - np.repeat(group, np.diff(np.append(group, len(v))))
+            for k in range(int(rank.max()) + 1):
+                sel = rank == k
+                b.drain(victims[sel], drain[sel])
+        else:
+            b.drain(victims, drain)
+        if not kill.any():
+            self.event_log.emit("attack", t, self.x[a], self.y[a], adversary=a,
+                                victims=np.diff(np.append(first, len(row))), killed=0)
+            return
+        for lo, hi in zip(first.tolist(), np.append(first[1:], len(row)).tolist()):
+            i = int(attacker[lo])
+            killed = victims[lo:hi][kill[lo:hi]]
+            self.event_log.emit("attack", t, self.x[i], self.y[i], adversary=i,
+                                victims=hi - lo, killed=len(killed))
+            b.kill(killed, "adversary")
+
+    def _attack_each(self, ready: np.ndarray, row: np.ndarray, hits: np.ndarray,
+                     t: float) -> None:
+        """The attacks one after another (a bot killed by one is no victim of the next)."""
+        bounds = np.searchsorted(row, np.arange(len(ready) + 1))
+        for k, a in enumerate(ready.tolist()):
+            victims = hits[bounds[k] : bounds[k + 1]]
             victims = victims[self.bots.alive[victims]]
             if not len(victims):
                 continue

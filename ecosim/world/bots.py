@@ -174,7 +174,7 @@ class Bots:
         self.support[idx] = GROUND
         self.z[idx] = 0.0
 
-    def drain(self, idx: np.ndarray, amount: float) -> None:
+    def drain(self, idx: np.ndarray, amount: float | np.ndarray) -> None:
         """Remove ``amount`` of charge from the bots ``idx`` (never below zero)."""
         self.charge[idx] = np.maximum(0.0, self.charge[idx] - amount)
 

@@ -45,18 +45,21 @@ class CellGrid:
         self.n = n
         self.x, self.y, self.level = x, y, level
         self.side = float(side)
+        self.inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
         if not n:
             self.order = self.start = self.count = self.cell = np.zeros(0, np.int64)
             self.keys = np.zeros(0, np.int64)
-            self.nx = 3
+            self.nx, self.ny, self.x0, self.y0 = 3, 3, 0, 0
+            self.xs = self.ys = np.zeros(0)
             return
-        inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
-        ix = np.floor(x * inv).astype(np.int64)
-        iy = np.floor(y * inv).astype(np.int64)
-        ix -= ix.min()
-        iy -= iy.min()
+        ix = np.floor(x * self.inv).astype(np.int64)
+        iy = np.floor(y * self.inv).astype(np.int64)
+        self.x0, self.y0 = int(ix.min()), int(iy.min())
+        ix -= self.x0
+        iy -= self.y0
         # one empty column and row on every side: a neighbour offset never wraps around
         nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
+        self.ny = ny
         key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
         order = np.argsort(key, kind="stable")
         sk = key[order]
@@ -109,6 +112,60 @@ class CellGrid:
         i, j = self.order[p[near]], self.order[q[near]]
         return np.column_stack([np.minimum(i, j), np.maximum(i, j)])
 
+    def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, point in sorted order) for every point in the nine cells around each of
+        ``cell_keys`` (three rows of three consecutive cells)."""
+        keys, start, count, m = self.keys, self.start, self.count, len(cell_keys)
+        last = len(keys) - 1
+        starts, lengths = [], []
+        for row in (-self.nx, 0, self.nx):
+            west = np.searchsorted(keys, cell_keys + (row - 1))
+            for k in range(3):
+                c = np.minimum(west + k, last)
+                gap = keys[c] - cell_keys - (row - 1)
+                ok = (gap >= 0) & (gap <= 2) & (west + k <= last)
+                starts.append(start[c])
+                lengths.append(np.where(ok, count[c], 0))
+        which, q = _ranges(np.concatenate(starts), np.concatenate(lengths))
+        return which % m, q
+
+    def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The level-0 cell of each place (places beyond the grid: an edge cell, whose
+        neighbours are then measured and found too far)."""
+        ix = np.clip(np.floor(x * self.inv).astype(np.int64) - self.x0 + 1, 0, self.nx - 1)
+        iy = np.clip(np.floor(y * self.inv).astype(np.int64) - self.y0 + 1, 0, self.ny - 1)
+        return iy * self.nx + ix
+
+    def nearest(
+        self, x: np.ndarray, y: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(distance, index) of the nearest level-0 grid point to each place ``(x, y)``
+        closer than ``bound`` (at most the side; inf/n beyond it), and whether that is the
+        tree's answer too (False when two points at different places tie)."""
+        m = len(x)
+        dist, idx = np.full(m, np.inf), np.full(m, self.n, np.int64)
+        if not m or not self.n:
+            return dist, idx, True
+        row, q = self._around(self._ground_keys(x, y))
+        dx = x[row] - self.xs[q]
+        dy = y[row] - self.ys[q]
+        d2 = dx * dx + dy * dy
+        inside = d2 < bound * bound
+        return self._kth(m, row[inside], q[inside], d2[inside], 0, dist, idx)
+
+    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(place, index) of every level-0 grid point at most ``r`` (per place, at most the
+        side) from each place, ascending by place then index (``query_ball_point``)."""
+        if not len(x) or not self.n:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        row, q = self._around(self._ground_keys(x, y))
+        dx = x[row] - self.xs[q]
+        dy = y[row] - self.ys[q]
+        near = dx * dx + dy * dy <= r[row] * r[row]
+        row, i = row[near], self.order[q[near]]
+        by = np.lexsort((i, row))
+        return row[by], i[by]
+
     def second_nearest(
         self, points: np.ndarray, bound: float
     ) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -120,39 +177,30 @@ class CellGrid:
         dist, idx = np.full(m, np.inf), np.full(m, self.n, np.int64)
         if not m or self.n < 2:
             return dist, idx, True
-        keys, start, count = self.keys, self.start, self.count
         at_sorted = np.empty(self.n, np.int64)
         at_sorted[self.order] = np.arange(self.n)
-        mine = keys[self.cell[at_sorted[points]]]
-        # the nine cells around each point: three rows of three consecutive cells
-        starts, lengths = [], []
-        last = len(keys) - 1
-        for row in (-self.nx, 0, self.nx):
-            west = np.searchsorted(keys, mine + (row - 1))
-            for k in range(3):
-                c = np.minimum(west + k, last)
-                gap = keys[c] - mine - (row - 1)
-                ok = (gap >= 0) & (gap <= 2) & (west + k <= last)
-                starts.append(start[c])
-                lengths.append(np.where(ok, count[c], 0))
-        which, q = _ranges(np.concatenate(starts), np.concatenate(lengths))
-        row = which % m
+        row, q = self._around(self.keys[self.cell[at_sorted[points]]])
         dx = self.x[points[row]] - self.xs[q]
         dy = self.y[points[row]] - self.ys[q]
         d2 = dx * dx + dy * dy
         inside = d2 < bound * bound
-        row, q, d2 = row[inside], q[inside], d2[inside]
+        return self._kth(m, row[inside], q[inside], d2[inside], 1, dist, idx)
+
+    def _kth(self, m: int, row: np.ndarray, q: np.ndarray, d2: np.ndarray, k: int,
+             dist: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The ``k``-th nearest (from 0) of each row's candidates into ``dist``/``idx``;
+        False if another candidate elsewhere is exactly as near (a tie a tree breaks by its
+        own layout)."""
         by = np.lexsort((d2, row))
         row, q, d2 = row[by], q[by], d2[by]
         n_in = np.bincount(row, minlength=m)
-        at = (np.cumsum(n_in) - n_in + 1)[n_in >= 2]
-        dist[n_in >= 2] = np.sqrt(d2[at])
-        idx[n_in >= 2] = self.order[q[at]]
-        # another candidate as near as the second, somewhere else: the tree's pick is its own
-        has = n_in >= 2
-        second = np.full(m, -1.0)
-        second[has] = d2[at]
-        sx, sy = np.zeros(m), np.zeros(m)
-        sx[has], sy[has] = self.xs[q[at]], self.ys[q[at]]
-        tie = (d2 == second[row]) & ((self.xs[q] != sx[row]) | (self.ys[q] != sy[row]))
+        has = n_in > k
+        at = (np.cumsum(n_in) - n_in + k)[has]
+        dist[has] = np.sqrt(d2[at])
+        idx[has] = self.order[q[at]]
+        kth = np.full(m, -1.0)
+        kth[has] = d2[at]
+        kx, ky = np.zeros(m), np.zeros(m)
+        kx[has], ky[has] = self.xs[q[at]], self.ys[q[at]]
+        tie = (d2 == kth[row]) & ((self.xs[q] != kx[row]) | (self.ys[q] != ky[row]))
         return dist, idx, not tie.any()

@@ -89,3 +89,31 @@ def test_second_nearest_flags_a_tie() -> None:
     assert d.tolist() == [10.0, np.inf]
     d, j, exact = CellGrid(x[:2], y[:2], level[:2], R).second_nearest(np.array([0, 1]), R)
     assert exact and d.tolist() == [10.0, 10.0] and j.tolist() == [1, 0]
+
+
+def test_nearest_and_within_are_the_trees() -> None:
+    """From places off the grid's points (adversaries): the nearest point closer than the
+    bound, and every point within a radius per place in ascending order, as the tree's
+    query and query_ball_point (at most r) give them; places far outside find nothing."""
+    x, y, _ = _clustered(6, 3000, 3000.0)
+    level = np.zeros(len(x), np.int8)
+    rng = np.random.default_rng(6)
+    qx, qy = rng.uniform(-200, 3200, 500), rng.uniform(-200, 3200, 500)
+    qx[:3], qy[:3] = [-1e4, 5e4, x[7]], [0.0, 5e4, y[7] + 20.0]
+    side, bound = 90.0, np.nextafter(90.0, np.inf)
+    tree = cKDTree(np.column_stack([x, y]))
+    d, j = tree.query(np.column_stack([qx, qy]), distance_upper_bound=bound)
+    grid = CellGrid(x, y, level, side)
+    got_d, got_j, exact = grid.nearest(qx, qy, bound)
+    assert exact
+    np.testing.assert_array_equal(got_d, d)
+    found = np.isfinite(d)
+    assert 50 < found.sum() < 500 and not found[:2].any() and found[2]
+    np.testing.assert_array_equal(x[got_j[found]], x[j[found]])
+    r = rng.uniform(5.0, 60.0, 500)
+    r[2] = 20.0  # exactly as far as point 7: included
+    want = tree.query_ball_point(np.column_stack([qx, qy]), r)
+    place, idx = grid.within(qx, qy, r)
+    assert place.tolist() == [k for k, hits in enumerate(want) for _ in hits]
+    assert idx.tolist() == [i for hits in want for i in hits]
+    assert 7 in idx[place == 2]
