@@ -20,10 +20,9 @@ from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Adversaries as AdversaryConfig
 from ecosim.world.bots import GROUND, Bots
-from ecosim.world.grid import CellGrid
+from ecosim.world.grid import TREE_OPTS, CellGrid, TreeIndex, neighbour_index
 from ecosim.world.geometry import Geometry
 from ecosim.world.records import NULL_LOG
-from ecosim.world.swarms import TREE_OPTS
 
 __all__ = ["Adversaries"]
 
@@ -100,8 +99,7 @@ class Adversaries:
         if len(visible):
             # cells as wide as the farthest reach: an adversary's nearest bot and its
             # attack's victims are in its cell or a neighbouring one
-            grid = CellGrid(b.x[visible], b.y[visible], np.zeros(len(visible), np.int8),
-                            self._reach(dt))
+            grid = neighbour_index(b.x[visible], b.y[visible], None, self._reach(dt))
             reach = np.nextafter(float(self.sensor.max()), np.inf)  # the tree's bound is strict
             d, j, exact = grid.nearest(self.x, self.y, reach)
             if not exact:  # two bots tie for nearest: the one the k-d tree names, as before
@@ -175,7 +173,9 @@ class Adversaries:
         by = np.minimum(np.maximum((y * inv).astype(np.int64), 0), my) + 1
         return occ.ravel()[by * (nx + 2) + bx]
 
-    def _attack(self, grid: CellGrid, visible: np.ndarray, t: float, near: np.ndarray) -> None:
+    def _attack(
+        self, grid: CellGrid | TreeIndex, visible: np.ndarray, t: float, near: np.ndarray
+    ) -> None:
         ready = np.flatnonzero(near & (t - self.last_attack >= self.attack_interval))
         if not len(ready):
             return
@@ -183,6 +183,9 @@ class Adversaries:
         if not len(hit):
             return
         victims = visible[hit]
+        if len(ready) <= 2:  # a loop over a few attacks costs less than the passes below
+            self._attack_each(ready, row, victims, t)
+            return
         attacker = ready[row]
         sv = np.sort(victims)
         twice = bool((sv[1:] == sv[:-1]).any())  # a bot attacked by two adversaries

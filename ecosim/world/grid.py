@@ -18,10 +18,20 @@ distance_upper_bound=nextafter(r, inf))`` for points of the grid.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid"]
+__all__ = ["CellGrid", "TreeIndex", "neighbour_index"]
+
+#: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
+#: passes, and answers the same
+GRID_MIN_POINTS = 500
+_LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
+#: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
+#: about half the time of the default and answers the same queries
+TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
+_THREE = np.arange(3)
 
 
 def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,13 +96,13 @@ class CellGrid:
         east = np.minimum(cells + 1, last)
         a = [np.flatnonzero(keys[east] == keys + 1)]
         b = [a[0] + 1]
-        north_west = np.searchsorted(keys, keys + (self.nx - 1))
-        for k in range(3):
-            c = np.minimum(north_west + k, last)
-            gap = keys[c] - keys - (self.nx - 1)
-            ok = np.flatnonzero((gap >= 0) & (gap <= 2) & (north_west + k <= last))
-            a.append(ok)
-            b.append(c[ok])
+        north_west = keys + (self.nx - 1)
+        at = np.searchsorted(keys, north_west)[:, None] + _THREE  # (cells, 3)
+        c = np.minimum(at, last)
+        gap = keys[c] - north_west[:, None]
+        ok = np.flatnonzero(((gap >= 0) & (gap <= 2) & (at <= last)).ravel())
+        a.append(ok // 3)
+        b.append(c.ravel()[ok])
         a, b = np.concatenate(a), np.concatenate(b)
         # the points of cell a, each against every point of cell b
         pair, p = _ranges(start[a], count[a])
@@ -114,20 +124,16 @@ class CellGrid:
 
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
-        ``cell_keys`` (three rows of three consecutive cells)."""
-        keys, start, count, m = self.keys, self.start, self.count, len(cell_keys)
-        last = len(keys) - 1
-        starts, lengths = [], []
-        for row in (-self.nx, 0, self.nx):
-            west = np.searchsorted(keys, cell_keys + (row - 1))
-            for k in range(3):
-                c = np.minimum(west + k, last)
-                gap = keys[c] - cell_keys - (row - 1)
-                ok = (gap >= 0) & (gap <= 2) & (west + k <= last)
-                starts.append(start[c])
-                lengths.append(np.where(ok, count[c], 0))
-        which, q = _ranges(np.concatenate(starts), np.concatenate(lengths))
-        return which % m, q
+        ``cell_keys``: three rows of three consecutive cells, each row found from the
+        first occupied cell at or after its west end."""
+        keys, last = self.keys, len(self.keys) - 1
+        west = cell_keys[:, None] + np.array([-self.nx - 1, -1, self.nx - 1])  # (m, 3)
+        at = np.searchsorted(keys, west)[:, :, None] + _THREE  # (m, 3, 3)
+        c = np.minimum(at, last)
+        gap = keys[c] - west[:, :, None]
+        ok = (gap >= 0) & (gap <= 2) & (at <= last)
+        which, q = _ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
+        return which // 9, q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose
@@ -204,3 +210,52 @@ class CellGrid:
         kx[has], ky[has] = self.xs[q[at]], self.ys[q[at]]
         tie = (d2 == kth[row]) & ((self.xs[q] != kx[row]) | (self.ys[q] != ky[row]))
         return dist, idx, not tie.any()
+
+
+class TreeIndex:
+    """The same questions as :class:`CellGrid`, answered by a k-d tree over ``(x, y)``, or
+    ``(x, y, level x gap)`` when ``level`` is given (for a few points)."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, level: np.ndarray | None) -> None:
+        self.n = len(x)
+        self.x, self.y = x, y
+        pts = (np.column_stack([x, y]) if level is None
+               else np.column_stack([x, y, level * _LEVEL_GAP]))
+        self.tree = cKDTree(pts, **TREE_OPTS)
+
+    def pairs(self, r: float) -> np.ndarray:
+        """As :meth:`CellGrid.pairs`."""
+        return self.tree.query_pairs(r, output_type="ndarray")
+
+    def second_nearest(
+        self, points: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """As :meth:`CellGrid.second_nearest` (always the tree's answer)."""
+        d, j = self.tree.query(self.tree.data[points], k=2, distance_upper_bound=bound)
+        return d[:, 1], j[:, 1], True
+
+    def nearest(
+        self, x: np.ndarray, y: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """As :meth:`CellGrid.nearest` (the tree's points are on the ground)."""
+        d, j = self.tree.query(np.column_stack([x, y]), distance_upper_bound=bound)
+        return d, j, True
+
+    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`CellGrid.within`."""
+        hits = self.tree.query_ball_point(np.column_stack([x, y]), r)
+        sizes = np.fromiter(map(len, hits), np.int64, len(hits))
+        if not sizes.sum():
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.repeat(np.arange(len(hits)), sizes), np.concatenate(hits).astype(np.int64)
+
+
+def neighbour_index(
+    x: np.ndarray, y: np.ndarray, level: np.ndarray | None, side: float
+) -> CellGrid | TreeIndex:
+    """A :class:`CellGrid` of cells ``side`` wide over the points, or for fewer than
+    :data:`GRID_MIN_POINTS` a :class:`TreeIndex` (the same answers); ``level`` None: all
+    on the ground."""
+    if len(x) < GRID_MIN_POINTS:
+        return TreeIndex(x, y, level)
+    return CellGrid(x, y, np.zeros(len(x), np.int8) if level is None else level, side)

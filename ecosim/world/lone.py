@@ -14,14 +14,13 @@ head away from where the swarm was.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.bots import GROUND, MOVE, RECHARGE, TOWER, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.swarms import TREE_OPTS, SwarmRegistry
+from ecosim.world.grid import TreeIndex
+from ecosim.world.swarms import SwarmRegistry
 
-_LEVEL_GAP = 1e7  # puts wire bots "far" from ground bots in the tree
 __all__ = ["LoneBots"]
 
 
@@ -94,10 +93,7 @@ class LoneBots:
         bound = np.nextafter(reg.range, np.inf)
         d, j, exact = grid.second_nearest(pos[rows], bound)
         if not exact:  # two bots tie for nearest: the one a k-d tree names, as before
-            pts = np.column_stack([grid.x, grid.y, grid.level * _LEVEL_GAP])
-            tree = cKDTree(pts, **TREE_OPTS)
-            d, j = tree.query(pts[pos[rows]], k=2, distance_upper_bound=bound)
-            d, j = d[:, 1], j[:, 1]
+            d, j, _ = TreeIndex(grid.x, grid.y, grid.level).second_nearest(pos[rows], bound)
         seen = np.isfinite(d) & (d > 1.0)
         if not seen.any():
             return

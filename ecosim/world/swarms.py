@@ -3,7 +3,7 @@
 Rules (App. A, DESIGN.md "The ecosystem"):
 
 * Bots within sensor range of each other are linked; a connected group (pairs from a
-  :class:`~ecosim.world.grid.CellGrid` + :func:`components`, array hook-and-compress,
+  :func:`~ecosim.world.grid.neighbour_index` + :func:`components`, array hook-and-compress,
   rebuilt every tick for all bots at once) of at least ``min_size`` bots is a swarm.  Only bots at the same level are
   linked (on the ground, or on wires); shut-down bots, bots climbing, and bots moving
   apart after a dispersal are not.
@@ -36,14 +36,11 @@ import numpy as np
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
-from ecosim.world.grid import CellGrid
+from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index
 from ecosim.world.records import NULL_LOG
 
 __all__ = ["Swarm", "SwarmRegistry"]
 
-#: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
-#: about half the time of the default and answers the same queries
-TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
@@ -143,7 +140,7 @@ class SwarmRegistry:
         }
         # this tick's grid over the linked bots (reused by the lone bots' search), the
         # linked bots (ascending) and the size of each one's group
-        self.grid: CellGrid | None = None
+        self.grid: CellGrid | TreeIndex | None = None
         self.grid_idx = np.zeros(0, np.int64)
         self.grid_group = np.zeros(0, np.int64)
 
@@ -249,7 +246,7 @@ class SwarmRegistry:
             self.grid = None
             return
         # only bots at the same level are linked: the grid keeps ground and wires apart
-        self.grid = CellGrid(b.x[idx], b.y[idx], b.support[idx] == WIRE, self.range)
+        self.grid = neighbour_index(b.x[idx], b.y[idx], b.support[idx] == WIRE, self.range)
         pairs = self.grid.pairs(self.range)
         n = len(idx)
         ncomp, lab = components(n, pairs)

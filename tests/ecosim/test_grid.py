@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from ecosim.world.grid import CellGrid
+from ecosim.world.grid import GRID_MIN_POINTS, CellGrid, TreeIndex, neighbour_index
 
 R = 30.0
 GAP = 1e7  # the height gap the tree used to keep ground and wire bots apart
@@ -117,3 +117,22 @@ def test_nearest_and_within_are_the_trees() -> None:
     assert place.tolist() == [k for k, hits in enumerate(want) for _ in hits]
     assert idx.tolist() == [i for hits in want for i in hits]
     assert 7 in idx[place == 2]
+
+
+def test_few_points_take_the_tree_with_the_same_answers() -> None:
+    """Below GRID_MIN_POINTS the index is a tree; its answers are the grid's."""
+    x, y, level = _clustered(7, GRID_MIN_POINTS - 1, 400.0)
+    small = neighbour_index(x, y, level, R)
+    assert isinstance(small, TreeIndex)
+    grid = CellGrid(x, y, level, R)
+    assert set(map(tuple, small.pairs(R).tolist())) == set(map(tuple, grid.pairs(R).tolist()))
+    q = np.arange(0, len(x), 7)
+    np.testing.assert_array_equal(small.second_nearest(q, R)[0], grid.second_nearest(q, R)[0])
+    ground = neighbour_index(x, y, None, 90.0)
+    flat = CellGrid(x, y, np.zeros(len(x), np.int8), 90.0)
+    qx, qy = x[q] + 3.0, y[q] - 4.0
+    np.testing.assert_array_equal(ground.nearest(qx, qy, 90.0)[0], flat.nearest(qx, qy, 90.0)[0])
+    r = np.full(len(q), 25.0)
+    for got, want in zip(ground.within(qx, qy, r), flat.within(qx, qy, r)):
+        np.testing.assert_array_equal(got, want)
+    assert isinstance(neighbour_index(x[:1], y[:1], None, R).pairs(R), np.ndarray)
