@@ -203,6 +203,12 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
         raise IllegalActionError(
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
+    if len(actions) > 16:  # many swarms: one table lookup finds any illegal action
+        legal = np.zeros(len(actions), bool)
+        known = (actions >= 1) & (actions <= 12)
+        legal[known] = ACTION_MASKS[batch.s[known], actions[known] - 1] == 1
+        if legal.all():
+            return
     for i, (s, a) in enumerate(zip(batch.s.tolist(), actions.tolist())):
         if a not in _LEGAL[s]:
             raise IllegalActionError(

@@ -6,7 +6,7 @@ LightningStrikes`; this part only applies their effect to the bots.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -24,7 +24,7 @@ class StrikeEffects:
     Args:
         bots: the population.
         cfg: the scenario's ``lightning`` section (danger radius, damage, kill chance).
-        swarms: ``swarms()`` -> the swarms that exist now.
+        swarms: ``swarms()`` -> the swarms that exist now, by id.
         rng: the lightning component's generator (who is killed).
     """
 
@@ -32,7 +32,7 @@ class StrikeEffects:
         self,
         bots: Bots,
         cfg: Lightning,
-        swarms: Callable[[], Iterable[Swarm]],
+        swarms: Callable[[], Mapping[int, Swarm]],
         rng: np.random.Generator,
     ) -> None:
         self.event_log = NULL_LOG
@@ -42,6 +42,27 @@ class StrikeEffects:
         self.rng = rng
         self.forced_dismounts = 0
 
+    def _mounted_near(self, x: float, y: float, r2: float) -> list[Swarm]:
+        """The swarms not climbing, with a member on a wire, whose centre may be within
+        the danger radius: every swarm's centre from one pass over the bots (``bots.swarm``
+        holds each bot's swarm), kept with a margin for the rounding of that sum (the
+        caller decides on the members' own mean, as for each swarm alone)."""
+        b = self.bots
+        in_swarm = np.flatnonzero(b.swarm >= 0)
+        if not len(in_swarm):
+            return []
+        sid = b.swarm[in_swarm]
+        n = np.bincount(sid)
+        wire = np.bincount(sid, b.support[in_swarm] == WIRE, minlength=len(n))
+        size = np.maximum(n, 1)
+        cx = np.bincount(sid, b.x[in_swarm], minlength=len(n)) / size
+        cy = np.bincount(sid, b.y[in_swarm], minlength=len(n)) / size
+        margin = 1e-6 * (1.0 + np.sqrt(r2))
+        near = (wire > 0) & ((cx - x) ** 2 + (cy - y) ** 2 <= r2 + margin)
+        swarms = self.swarms()
+        found = (swarms.get(i) for i in np.flatnonzero(near).tolist())
+        return [sw for sw in found if sw is not None and not sw.busy]
+
     def strike(self, x: float, y: float) -> None:
         """A strike lands at (x, y)."""
         b, c = self.bots, self.cfg
@@ -49,13 +70,9 @@ class StrikeEffects:
         dismounted = self.forced_dismounts
         near = b.alive & ((b.x - x) ** 2 + (b.y - y) ** 2 <= r2)
         forced = near & (b.support == WIRE)
-        for sw in self.swarms():
-            if sw.busy:
-                continue
+        for sw in self._mounted_near(x, y, r2):
             m = sw.members
-            if (b.support[m] == WIRE).any() and (b.x[m].mean() - x) ** 2 + (
-                b.y[m].mean() - y
-            ) ** 2 <= r2:
+            if (b.x[m].mean() - x) ** 2 + (b.y[m].mean() - y) ** 2 <= r2:
                 forced[m[b.support[m] == WIRE]] = True
                 self.forced_dismounts += 1
         hurt = np.flatnonzero(forced | (near & (b.support == TOWER)))

@@ -101,7 +101,7 @@ class World:
         )
         self.bots = Bots(scenario.bots, self.geometry, rng["bots"])
         self.strikes = StrikeEffects(
-            self.bots, scenario.lightning, lambda: self.registry.swarms.values(), rng["lightning"]
+            self.bots, scenario.lightning, lambda: self.registry.swarms, rng["lightning"]
         )
         self.lightning = LightningStrikes(
             self.env,

@@ -10,12 +10,14 @@ from ecosim.world import World
 from ecosim.world import tables as T
 from ecosim.world.boundary import (
     ACTION_MASKS,
+    Batch,
     EpisodeEnded,
     Formed,
     IllegalActionError,
     Step,
     Transition,
     Transitions,
+    check_actions,
 )
 
 
@@ -89,3 +91,22 @@ def test_episode_end_is_handed_out_alone_and_the_run_stops_at_until() -> None:
             w.apply([T.ACTION_SETS[int(s)][0] for s in b.s])
     assert ends and ends[0].index == 0 and 2.0 <= ends[0].end <= 4.0
     assert w.now == pytest.approx(4.5)
+
+
+@pytest.mark.parametrize("n", [3, 40])
+def test_check_actions_names_the_first_illegal_one(n: int) -> None:
+    """Few or many deciding swarms: legal actions pass; the first illegal one (or one
+    outside 1-12) is named with its swarm and state."""
+    s = np.full(n, 2, np.int64)
+    legal = min(T.ACTION_SETS[2])
+    illegal = next(a for a in range(1, 13) if a not in T.ACTION_SETS[2])
+    batch = Batch(0.0, [], np.arange(100, 100 + n), s, np.zeros(n, np.int64),
+                  ACTION_MASKS[s], np.full(n, 2), np.full(n, 0.5))
+    check_actions(batch, np.full(n, legal, np.int64))
+    acts = np.full(n, legal, np.int64)
+    acts[n - 1], acts[n - 2] = 99, illegal
+    with pytest.raises(IllegalActionError, match=rf"swarm_{100 + n - 2}: action {illegal} "):
+        check_actions(batch, acts)
+    acts[n - 2] = legal
+    with pytest.raises(IllegalActionError, match=rf"swarm_{100 + n - 1}: action 99 "):
+        check_actions(batch, acts)
