@@ -98,7 +98,7 @@ class Controllers:
         """Replay ``events`` in order; the episodes that ended, each also passed to
         ``on_episode`` as soon as it is complete."""
         done: list[EpisodeRecord] = []
-        ctl, carried = self.controllers, self._carried
+        ctl = self.controllers
         for ev in events:
             kind = type(ev)
             if kind is Transitions:
@@ -107,30 +107,38 @@ class Controllers:
                                           extra=tr.extra)
             elif kind is Transition:
                 ctl[ev.swarm].observe(ev.s, ev.a, ev.r, ev.s_next, pc=ev.pc, t=ev.t, extra=ev.extra)
-            elif kind is Formed:
-                ctl[ev.swarm] = self.make_controller(ev.swarm, carried.get(ev.leader))
-                for u in ev.members:
-                    carried.pop(u, None)
-            elif kind is Joined:
-                if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
-                    ctl[ev.swarm].load_knowledge(carried[ev.leader])
-                for u in ev.newcomers:
-                    carried.pop(u, None)
-            elif kind is Left:
-                if ev.leavers:
-                    snapshot = ctl[ev.swarm].knowledge()
-                    for u in ev.leavers:
-                        carried[u] = snapshot
-            elif kind is Ended:
-                c = ctl.pop(ev.swarm)
-                self._ended.append(c.end_episode())
-                if ev.absorbed_by is None and ev.members:
-                    snapshot = c.knowledge()
-                    for u in ev.members:
-                        carried[u] = snapshot
             elif kind is EpisodeEnded:
                 self._episode_ended(ev, [c.end_episode() for c in ctl.values()], done, on_episode)
+            else:
+                self._membership(ev)
         return done
+
+    def _membership(self, ev: Event) -> None:
+        """A swarm formed, gained or lost bots, or ended: its knowledge moves (App. A)."""
+        ctl, carried = self.controllers, self._carried
+        kind = type(ev)
+        if kind is Formed:
+            ctl[ev.swarm] = self.make_controller(ev.swarm, carried.get(ev.leader))
+            for u in ev.members:
+                carried.pop(u, None)
+        elif kind is Joined:
+            if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
+                ctl[ev.swarm].load_knowledge(carried[ev.leader])
+            for u in ev.newcomers:
+                carried.pop(u, None)
+        elif kind is Left:
+            if ev.leavers:
+                self._carry(ctl[ev.swarm].knowledge(), ev.leavers)
+        elif kind is Ended:
+            c = ctl.pop(ev.swarm)
+            self._ended.append(c.end_episode())
+            if ev.absorbed_by is None and ev.members:
+                self._carry(c.knowledge(), ev.members)
+
+    def _carry(self, knowledge: Any, uids: Iterable[int]) -> None:
+        """The bots ``uids`` each carry ``knowledge`` (one snapshot shared, never changed)."""
+        for u in uids:
+            self._carried[u] = knowledge
 
     def _episode_ended(self, ev: EpisodeEnded, parts: list[Ethogram], done: list,
                        on_episode: Callable[[EpisodeRecord], Any] | None) -> None:
