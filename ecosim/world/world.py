@@ -92,6 +92,25 @@ class World:
         self.env = simpy.Environment()
         #: what happened since the last batch, in order (handed out with each batch)
         self.events: list[Event] = []
+        self._parts(scenario, rng)
+        self._swarm_parts(scenario)
+        self.clock = EpisodeClock(
+            self.env, scenario.episode, self.dt, rng["episodes"], self._episode_end
+        )
+        self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
+        self._ep_reward = 0.0
+        self._ep_steps = 0
+        #: the decision steps in flight, by swarm id (closed into Transitions events)
+        self.inflight = self.registry.inflight
+        self._records(scenario)
+        self._boundary()
+        self.env.process(self._tick_loop())
+        self._arrivals_rng = rng["arrivals"]
+        if scenario.bots.arrival_rate > 0:
+            self.env.process(self._arrivals(scenario.bots.arrival_rate))
+
+    def _parts(self, scenario: Scenario, rng: dict[str, np.random.Generator]) -> None:
+        """The map, the bots, the weather and the hazards (each drawing from its own stream)."""
         self.geometry = Geometry(scenario.world)
         self.towers = Towers(
             self.geometry, scenario.world.inspection_interval, rng["towers"], self.env
@@ -115,6 +134,9 @@ class World:
         self.adversaries = Adversaries(
             self.env, scenario.adversaries, self.geometry, self.bots, rng["adversaries"], self.dt
         )
+
+    def _swarm_parts(self, scenario: Scenario) -> None:
+        """Swarms, climbs, lone bots and the decision step over them."""
         self.registry = SwarmRegistry(
             self.bots,
             scenario.bots.swarm,
@@ -144,14 +166,9 @@ class World:
             scenario,
             self.dt,
         )
-        self.clock = EpisodeClock(
-            self.env, scenario.episode, self.dt, rng["episodes"], self._episode_end
-        )
-        self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
-        self._ep_reward = 0.0
-        self._ep_steps = 0
-        #: the decision steps in flight, by swarm id (closed into Transitions events)
-        self.inflight = self.registry.inflight
+
+    def _records(self, scenario: Scenario) -> None:
+        """The event log every part writes to, and the trajectory sampler."""
         #: the records for pictures (events.parquet rows; see ecosim.world.records)
         self.event_log = EventLog(lambda: self.env.now, enabled=scenario.output.events)
         for part in (self.weather, self.emf, self.bots, self.adversaries, self.registry,
@@ -163,6 +180,9 @@ class World:
                             tower=np.arange(g.n_towers))
         self.sampler = TrajectorySampler(self.env, self.bots, self.registry, self.adversaries,
                                          scenario.output.trajectory_interval)
+
+    def _boundary(self) -> None:
+        """No decision step in flight; the world stopped until :meth:`stop_at`."""
         self.on_progress: Callable[[float], Any] | None = None
         # the decision step in flight: the batch handed out and what the tick resumes with
         self._asked: Batch | None = None
@@ -172,10 +192,6 @@ class World:
         self._rewards: np.ndarray = np.zeros(0)
         self._flush = False
         self._stopped = True
-        self.env.process(self._tick_loop())
-        self._arrivals_rng = rng["arrivals"]
-        if scenario.bots.arrival_rate > 0:
-            self.env.process(self._arrivals(scenario.bots.arrival_rate))
 
     # -- the boundary ---------------------------------------------------------------------
     @property
