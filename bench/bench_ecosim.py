@@ -293,14 +293,16 @@ def main() -> None:
             if n in anc:
                 anc[n].append(spawn("anchor", n, secs, args.method)["bot_steps_per_cpu_s"])
     mesa_rate = max(mesa)
-    print(f"baseline Mesa-style scan      {mesa_rate / 1e3:8.1f} k agent-steps/CPU s (1,000 agents)")
+    print(f"baseline Mesa-style scan      {mesa_rate / 1e3:8.1f} k agent-steps/CPU s "
+          "(1,000 agents)")
     best = {n: min(v, key=lambda r: r["cpu"]) for n, v in eco.items()}
     for n in sizes:
         b = best[n]
         line = (
             f"storm x{n:>6} bots (tiled)  {secs / b['cpu']:7.1f} sim s/CPU s "
             f"(wall {secs / min(r['wall'] for r in eco[n]):6.1f})  "
-            f"{b['bot_steps_per_cpu_s'] / 1e3:8.1f} k bot-steps/CPU s  peak RSS {b['rss_mb']:6.0f} MB"
+            f"{b['bot_steps_per_cpu_s'] / 1e3:8.1f} k bot-steps/CPU s  "
+            f"peak RSS {b['rss_mb']:6.0f} MB"
         )
         if n in anc:
             a = max(anc[n])
@@ -311,14 +313,16 @@ def main() -> None:
     prev = None
     for n in sizes:
         if prev is not None and n == 2 * prev:
-            print(f"doubling {prev} -> {n} bots costs {best[n]['cpu'] / best[prev]['cpu']:.2f}x CPU time")
+            print(f"doubling {prev} -> {n} bots costs "
+                  f"{best[n]['cpu'] / best[prev]['cpu']:.2f}x CPU time")
         prev = n
     if args.rss:
         r = spawn("run", 10000, secs, args.method)
         print(f"ecosim run, 10,000 bots, {secs:g} s: {r['status']}; peak RSS simulation "
               f"{r['rss_mb']:.0f} MB, writer {r['writer_rss_mb']:.0f} MB (each counts the pages "
               f"they share after the fork); sampled peak of both together: PSS "
-              f"{r['peak_pss_total_mb']:.0f} MB (shared pages once), RSS {r['peak_rss_total_mb']:.0f} MB")
+              f"{r['peak_pss_total_mb']:.0f} MB (shared pages once), "
+              f"RSS {r['peak_rss_total_mb']:.0f} MB")
     if args.big:
         r = spawn("ecosim", 100_000, 60.0, args.method)
         print(f"storm x100000 bots, 60 s: {60 / r['cpu']:.2f} sim s/CPU s "

@@ -21,9 +21,10 @@ shut down   0                                               ``solar_recharge * I
 =========== =============================================== =========================
 
 ``I`` is the irradiance (0..1), ``f`` is ``passive_solar`` (the cells collect whatever the
-bot does; *Recharge* stops and turns them to the sun for the full rate).  A bot whose charge reaches zero shuts down (dormant):
-it leaves its swarm, recharges like a shut-down bot and wakes at ``wake_charge``; a
-bot still dormant ``dormant_removal`` seconds after shutting down is removed.
+bot does; *Recharge* stops and turns them to the sun for the full rate).  A bot whose
+charge reaches zero shuts down (dormant): it leaves its swarm, recharges like a shut-down
+bot and wakes at ``wake_charge``; a bot still dormant ``dormant_removal`` seconds after
+shutting down is removed.
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 Rules (App. A, DESIGN.md "The ecosystem"):
 
 * Bots within sensor range of each other are linked; a connected group (pairs from a
-  :func:`~ecosim.world.grid.neighbour_index` + :func:`components`, array hook-and-compress,
-  rebuilt every tick for all bots at once) of at least ``min_size`` bots is a swarm.  Only bots at the same level are
-  linked (on the ground, or on wires); shut-down bots, bots climbing, and bots moving
-  apart after a dispersal are not.
+  :func:`~ecosim.world.grid.neighbour_index` + :func:`components`, array
+  hook-and-compress, rebuilt every tick for all bots at once) of at least ``min_size``
+  bots is a swarm.  Only bots at the same level are linked (on the ground, or on
+  wires); shut-down bots, bots climbing, and bots moving apart after a dispersal are not.
 * A group holding several swarms merges into one; lone bots in a swarm's group join it.
 * A group over ``max_size`` disperses: every swarm in it dissolves and its bots move
   apart for ``disperse_time`` seconds, joining nothing meanwhile.
