@@ -7,7 +7,7 @@ to ``--duration`` simulated seconds, minus one that only builds it, so imports a
 set-up cancel.  Slow (valgrind runs Python about 50 times slower): a 60 s run takes a
 minute or two per tree.
 
-Usage:  python bench/count_instructions.py [--base f3d92ad] [--duration 60]
+Usage:  python bench/count_instructions.py [--base f3d92ad] [--duration 60] [--bots 1000]
 """
 
 from __future__ import annotations
@@ -24,17 +24,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
 import sys
+sys.path.insert(0, "bench")
 from ecosim.scenario import load
 from ecosim.world import Simulation
-sim = Simulation(load("scenarios/{scenario}"))
+sc = load("scenarios/{scenario}")
+if {bots}:
+    from bench_ecosim import tiled
+    sc = tiled(sc, {bots})
+sim = Simulation(sc)
 if {until} > 0:
     sim.run(until={until})
 """
 
 
-def count(tree: Path, scenario: str, until: float) -> int:
+def count(tree: Path, scenario: str, until: float, bots: int = 0) -> int:
     """Instructions of one child process in ``tree`` (callgrind's 'Collected')."""
-    code = CHILD.format(scenario=scenario, until=until)
+    code = CHILD.format(scenario=scenario, until=until, bots=bots)
     done = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
          sys.executable, "-c", code],
@@ -47,8 +52,8 @@ def count(tree: Path, scenario: str, until: float) -> int:
     return int(found[0])
 
 
-def loop_instructions(tree: Path, scenario: str, duration: float) -> int:
-    return count(tree, scenario, duration) - count(tree, scenario, 0)
+def loop_instructions(tree: Path, scenario: str, duration: float, bots: int = 0) -> int:
+    return count(tree, scenario, duration, bots) - count(tree, scenario, 0, bots)
 
 
 def main() -> None:
@@ -56,6 +61,9 @@ def main() -> None:
     ap.add_argument("--base", default="main", help="git revision to compare with")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--scenario", default="storm.yaml")
+    ap.add_argument("--bots", type=int, default=0,
+                    help="tile the scenario to this many bots, as bench_ecosim.py does "
+                         "(the base revision needs bench/bench_ecosim.py's tiled())")
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         raise SystemExit("valgrind is not installed (apt-get install valgrind)")
@@ -64,12 +72,13 @@ def main() -> None:
         subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base_dir), args.base],
                        cwd=ROOT, check=True)
         try:
-            ours = loop_instructions(ROOT, args.scenario, args.duration)
-            theirs = loop_instructions(base_dir, args.scenario, args.duration)
+            ours = loop_instructions(ROOT, args.scenario, args.duration, args.bots)
+            theirs = loop_instructions(base_dir, args.scenario, args.duration, args.bots)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_dir)], cwd=ROOT,
                            check=False)
-    print(f"{args.scenario}, {args.duration:g} s simulated: this tree {ours / 1e9:.3f} G "
+    tiled = f" tiled to {args.bots} bots" if args.bots else ""
+    print(f"{args.scenario}{tiled}, {args.duration:g} s simulated: this tree {ours / 1e9:.3f} G "
           f"instructions, base {args.base} {theirs / 1e9:.3f} G, ratio {ours / theirs:.3f}")
 
 
