@@ -49,6 +49,9 @@ from ecosim.scenario.schema import Scenario
 from ecosim.world import Simulation
 
 
+_MAX_LINES = 1000  # the scenario schema's cap on world.lines
+
+
 def tiled(base: Scenario, n_bots: int) -> Scenario:
     """storm.yaml at ``n_bots`` bots and the same density: the world tiled n/count times."""
     tiles = max(1, round(n_bots / base.bots.count))
@@ -75,12 +78,18 @@ def tiled(base: Scenario, n_bots: int) -> Scenario:
     d = base.model_dump()
     d["world"]["width"] = cols * w
     d["world"]["height"] = rows * h
-    d["world"]["lines"] = lines
+    # a scenario file may hold at most _MAX_LINES lines; 100,000 bots tile 5,000: validate
+    # the rest line by line and set them past the list's cap
+    d["world"]["lines"] = lines[:_MAX_LINES]
     for a in d["adversaries"]:
         a["count"] = a["count"] * tiles
     d["bots"]["count"] = n_bots
     d["bots"]["arrival_rate"] = d["bots"].get("arrival_rate", 0.0) * tiles
-    return Scenario.model_validate(d)
+    sc = Scenario.model_validate(d)
+    if len(lines) > _MAX_LINES:
+        line_model = type(sc.world.lines[0])
+        object.__setattr__(sc.world, "lines", [line_model.model_validate(v) for v in lines])
+    return sc
 
 
 def run_sim(sc: Scenario, duration: float) -> tuple[float, dict, float]:
