@@ -78,6 +78,7 @@ class Adversaries:
         self.y = rng.uniform(0, geometry.height, n)
         self.heading = rng.uniform(0, 2 * np.pi, n)
         self.last_attack = np.full(n, -np.inf)
+        self._reach_of: dict[float, float] = {}  # step -> farthest reach in it
         self.attacks = 0
         if n:
             env.process(self._run())
@@ -133,7 +134,12 @@ class Adversaries:
 
     def _reach(self, dt: float) -> float:
         """The farthest an adversary senses or attacks in a step of ``dt``."""
-        return max(float(self.sensor.max()), float((self.attack_range + self.speed * dt).max()))
+        reach = self._reach_of.get(dt)
+        if reach is None:
+            reach = max(float(self.sensor.max()),
+                        float((self.attack_range + self.speed * dt).max()))
+            self._reach_of[dt] = reach
+        return reach
 
     def _tree_nearest(
         self, visible: np.ndarray, dt: float, reach: float
@@ -179,13 +185,15 @@ class Adversaries:
         ready = np.flatnonzero(near & (t - self.last_attack >= self.attack_interval))
         if not len(ready):
             return
-        row, hit = grid.within(self.x[ready], self.y[ready], self.attack_range[ready])
+        x, y, r = self.x[ready], self.y[ready], self.attack_range[ready]
+        if len(ready) <= 2 or isinstance(grid, TreeIndex):
+            # a loop over a few attacks costs less than the passes below
+            self._attack_each(ready, grid.hits(x, y, r), visible, t)
+            return
+        row, hit = grid.within(x, y, r)
         if not len(hit):
             return
         victims = visible[hit]
-        if len(ready) <= 2:  # a loop over a few attacks costs less than the passes below
-            self._attack_each(ready, row, victims, t)
-            return
         attacker = ready[row]
         sv = np.sort(victims)
         twice = bool((sv[1:] == sv[:-1]).any())  # a bot attacked by two adversaries
@@ -195,7 +203,7 @@ class Adversaries:
         kill = self.rng.random(len(victims)) < self.kill_chance[attacker]
         if twice and kill.any():  # it may: the attacks one at a time from the same draws
             self.rng.bit_generator.state = state
-            self._attack_each(ready, row, victims, t)
+            self._attack_each(ready, grid.hits(x, y, r), visible, t)
             return
         b = self.bots
         first = np.flatnonzero(np.concatenate(([True], row[1:] != row[:-1])))
@@ -225,12 +233,14 @@ class Adversaries:
                                 victims=hi - lo, killed=len(killed))
             b.kill(killed, "adversary")
 
-    def _attack_each(self, ready: np.ndarray, row: np.ndarray, hits: np.ndarray,
+    def _attack_each(self, ready: np.ndarray, hits_of: list, visible: np.ndarray,
                      t: float) -> None:
-        """The attacks one after another (a bot killed by one is no victim of the next)."""
-        bounds = np.searchsorted(row, np.arange(len(ready) + 1))
-        for k, a in enumerate(ready.tolist()):
-            victims = hits[bounds[k] : bounds[k + 1]]
+        """The attacks one after another (a bot killed by one is no victim of the next);
+        ``hits_of``: for each ready adversary, its hits (indices into ``visible``)."""
+        for a, hits in zip(ready.tolist(), hits_of):
+            if not len(hits):
+                continue
+            victims = visible[np.asarray(hits, np.int64)]
             victims = victims[self.bots.alive[victims]]
             if not len(victims):
                 continue
@@ -239,7 +249,7 @@ class Adversaries:
             self.bots.drain(victims, self.attack_drain[a])
             killed = victims[self.rng.random(len(victims)) < self.kill_chance[a]]
             self.event_log.emit("attack", t, self.x[a], self.y[a], adversary=a,
-                             victims=len(victims), killed=len(killed))
+                                victims=len(victims), killed=len(killed))
             self.bots.kill(killed, "adversary")
 
     def nearest(self, x: np.ndarray, y: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:

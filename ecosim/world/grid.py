@@ -172,6 +172,12 @@ class CellGrid:
         by = np.lexsort((i, row))
         return row[by], i[by]
 
+    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
+        """:meth:`within`, one array of indices per place."""
+        row, idx = self.within(x, y, r)
+        bounds = np.searchsorted(row, np.arange(len(x) + 1)).tolist()
+        return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+
     def second_nearest(
         self, points: np.ndarray, bound: float
     ) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -248,6 +254,10 @@ class TreeIndex:
         if not sizes.sum():
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         return np.repeat(np.arange(len(hits)), sizes), np.concatenate(hits).astype(np.int64)
+
+    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list:
+        """As :meth:`CellGrid.hits` (lists, ascending)."""
+        return self.tree.query_ball_point(np.column_stack([x, y]), r)
 
 
 def neighbour_index(
