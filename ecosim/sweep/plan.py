@@ -17,9 +17,18 @@ from collections.abc import Iterable
 from typing import Any
 
 from ecosim.errors import EcosimError, ScenarioError
+from ecosim.scenario import method_problem
+from ecosim.scenario import overrides as ov
 from ecosim.scenario.loader import load_model_text, read_text
 from ecosim.scenario.yamlpos import Located, Problem
-from ecosim.sweep.kinds import KindProblem, deep_merge, get_kind, kind_names, resolve
+from ecosim.sweep.kinds import (
+    Kind,
+    KindProblem,
+    deep_merge,
+    get_kind,
+    kind_names,
+    resolve,
+)
 from ecosim.sweep.schema import Sweep
 
 __all__ = ["Plan", "RunSpec", "load_plan", "run_id"]
@@ -97,12 +106,14 @@ def _cells(sweep: Sweep, located: Located, problems: list[Problem]):
         bad = False
         for i, ax in enumerate(axes):
             if ax not in sweep.grid:
+                known = ", ".join(sweep.grid) or "none defined"
                 problems.append(_problem(located, ("methods", name, "axes", i),
-                                         f"expected a grid axis ({', '.join(sweep.grid) or 'none defined'}) (got {ax!r})"))
+                                         f"expected a grid axis ({known}) (got {ax!r})"))
                 bad = True
             elif ax in spec.params:
                 problems.append(_problem(located, ("methods", name, "params", ax),
-                                         f"{ax!r} is a grid axis of this method; give it in the grid or drop it from axes", key=True))
+                                         f"{ax!r} is a grid axis of this method; give it in "
+                                         "the grid or drop it from axes", key=True))
                 bad = True
         if bad:
             continue
@@ -144,28 +155,28 @@ def _relocate(problem_path: tuple, where: tuple, sweep: Sweep, located: Located)
     return ("scenario",) if sweep.scenario else ("overrides",)
 
 
-def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | None = None,
-                   seeds: int | None = None, duration: float | None = None,
-                   sets: Iterable[str] = ()) -> Plan:
-    """Validate sweep YAML ``text`` and expand it (see :func:`load_plan`)."""
-    from ecosim.scenario import overrides as ov
-
-    cli_sets = ov.parse(sets)
-    sweep, located = load_model_text(text, Sweep, filename=filename)
+def _reduced(sweep: Sweep, cli_sets: list[ov.Override], seeds: int | None,
+             duration: float | None) -> Sweep:
+    """The sweep with the command line's ``--set``, ``--seeds`` and ``--duration`` applied."""
     if cli_sets:  # --set: more overrides of every run's scenario, after the file's
         sweep = sweep.model_copy(update={"overrides": deep_merge(
             sweep.overrides, ov.to_nested(cli_sets))})
-    set_problems: list[str] = []
     if seeds is not None:  # a reduced sweep: the first ``seeds`` seeds of the file's
         if seeds < 1:
             raise ScenarioError([f"--seeds: expected at least 1 (got {seeds})"])
         sweep = sweep.model_copy(update={"seeds": sweep.seed_list()[:seeds]})
-        sweep.runs = [r.model_copy(update={"seeds": r.seeds[:seeds]}) if r.seeds else r for r in sweep.runs]
+        sweep.runs = [r.model_copy(update={"seeds": r.seeds[:seeds]}) if r.seeds else r
+                      for r in sweep.runs]
     if duration is not None:
         if not duration > 0:
             raise ScenarioError([f"--duration: expected a number > 0 (got {duration})"])
         sweep = sweep.model_copy(update={"duration": float(duration)})
-    base_dir = base_dir or Path(".")
+    return sweep
+
+
+def _kind_and_base(sweep: Sweep, located: Located, base_dir: Path,
+                   filename: str) -> tuple[Kind, str | None]:
+    """The sweep's run kind and base scenario file; raise if either is wrong, or no runs."""
     problems: list[Problem] = []
     try:
         kind = get_kind(sweep.kind)
@@ -177,67 +188,112 @@ def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | No
     if sweep.scenario:
         base_path = (base_dir / sweep.scenario)
         if not base_path.is_file():
-            problems.append(_problem(located, ("scenario",), f"expected an existing scenario file (got {sweep.scenario!r}; looked for {base_path})"))
+            problems.append(_problem(located, ("scenario",),
+                                     f"expected an existing scenario file (got "
+                                     f"{sweep.scenario!r}; looked for {base_path})"))
         base = str(base_path)
     if not sweep.methods and not sweep.runs:
-        problems.append(_problem(located, (), "expected at least one method (methods:) or run (runs:)"))
+        problems.append(_problem(located, (),
+                                 "expected at least one method (methods:) or run (runs:)"))
     if problems:
         raise ScenarioError([p.format(filename) for p in problems])
-    prepare = resolve(kind.prepare)
-    runs: list[RunSpec] = []
-    seen: dict[str, tuple] = {}
-    from ecosim.scenario import method_problem
+    return kind, base
 
-    for method, label, cell, fixed, where, cell_seeds in _cells(sweep, located, problems):
-        bad = method_problem(method)
-        if bad is not None:
-            path = (*where, "method") if where[0] == "runs" else where
-            problems.append(_problem(located, path, bad, key=where[0] == "methods"))
-            continue
-        params = {**cell, **fixed}
-        failed = False
-        for seed in cell_seeds:
-            try:
-                config = prepare(base, sweep.overrides, method=method, params=params, seed=seed,
-                                 duration=sweep.duration)
-            except KindProblem as exc:
-                for problem in exc.problems:
-                    path, msg = problem.path, problem.message
-                    if cli_sets and any(tuple(path)[:len(o.path)] == o.path or
-                                        o.path[:len(path)] == tuple(path) for o in cli_sets):
-                        set_problems.append(ov.blame(cli_sets, tuple(path), msg))
-                        continue
-                    target = _relocate(tuple(path), where, sweep, located)
-                    if target[:1] == ("methods",) and cell:
-                        named = [a for a in cell if repr(a) in msg]
-                        if named:
-                            target = ("grid", named[0])
-                    problems.append(_problem(located, target, msg))
-                failed = True
-                break
-            except ScenarioError as exc:  # the base scenario file itself is invalid
-                problems.extend(Problem(located.mark(("scenario",)), ("scenario",), line)
-                                for line in exc.problems)
-                failed = True
-                break
-            rid = run_id(method, cell if where[0] == "methods" else params, seed)
-            if rid in seen:
-                problems.append(_problem(located, where, f"run {rid!r} is listed twice"))
-                failed = True
-                break
-            seen[rid] = where
-            spec = RunSpec(rid, sweep.kind, kind.run, method, params, seed,
-                           dict(cell if where[0] == "methods" else params),
-                           _panels(sweep, cell) if where[0] == "methods" else [dict(params)],
-                           label, config)
-            spec.digest = _digest(spec)
-            runs.append(spec)
-        if failed:
-            continue
-    if problems or set_problems:
-        unique = {(p.mark.line, p.mark.col, p.message): p for p in problems}
-        ordered = sorted(unique.values(), key=lambda p: (p.mark.line, p.mark.col))
-        raise ScenarioError([p.format(filename) for p in ordered] + list(dict.fromkeys(set_problems)))
+
+@dataclass
+class _Expansion:
+    """Builds every run of a validated sweep, collecting the problems of all of them."""
+
+    sweep: Sweep
+    located: Located
+    kind: Kind
+    base: str | None
+    cli_sets: list[ov.Override]
+    problems: list[Problem] = field(default_factory=list)
+    set_problems: list[str] = field(default_factory=list)
+    seen: dict[str, tuple] = field(default_factory=dict)
+    runs: list[RunSpec] = field(default_factory=list)
+
+    def expand(self) -> list[RunSpec]:
+        """Every run of every cell (the problems stay in ``problems`` and ``set_problems``)."""
+        prepare = resolve(self.kind.prepare)
+        for method, label, cell, fixed, where, seeds in _cells(self.sweep, self.located,
+                                                               self.problems):
+            bad = method_problem(method)
+            if bad is not None:
+                path = (*where, "method") if where[0] == "runs" else where
+                self.problems.append(_problem(self.located, path, bad,
+                                              key=where[0] == "methods"))
+                continue
+            params = {**cell, **fixed}
+            for seed in seeds:  # the first refused seed stands for the cell's others
+                if not self._run(prepare, method, label, cell, params, where, seed):
+                    break
+        return self.runs
+
+    def _run(self, prepare: Any, method: str, label: str, cell: dict[str, Any],
+             params: dict[str, Any], where: tuple, seed: int) -> bool:
+        """Add the run of one seed of a cell; False (and its problems noted) if refused."""
+        try:
+            config = prepare(self.base, self.sweep.overrides, method=method, params=params,
+                             seed=seed, duration=self.sweep.duration)
+        except KindProblem as exc:
+            self._refused(exc, where, cell)
+            return False
+        except ScenarioError as exc:  # the base scenario file itself is invalid
+            self.problems.extend(Problem(self.located.mark(("scenario",)), ("scenario",), line)
+                                 for line in exc.problems)
+            return False
+        in_grid = where[0] == "methods"
+        rid = run_id(method, cell if in_grid else params, seed)
+        if rid in self.seen:
+            self.problems.append(_problem(self.located, where, f"run {rid!r} is listed twice"))
+            return False
+        self.seen[rid] = where
+        spec = RunSpec(rid, self.sweep.kind, self.kind.run, method, params, seed,
+                       dict(cell if in_grid else params),
+                       _panels(self.sweep, cell) if in_grid else [dict(params)],
+                       label, config)
+        spec.digest = _digest(spec)
+        self.runs.append(spec)
+        return True
+
+    def _refused(self, exc: KindProblem, where: tuple, cell: dict[str, Any]) -> None:
+        """Note a refused configuration's problems where they were set: a ``--set``, or a
+        key of the sweep file."""
+        for problem in exc.problems:
+            path, msg = tuple(problem.path), problem.message
+            if any(path[:len(o.path)] == o.path or o.path[:len(path)] == path
+                   for o in self.cli_sets):
+                self.set_problems.append(ov.blame(self.cli_sets, path, msg))
+                continue
+            target = _relocate(path, where, self.sweep, self.located)
+            if target[:1] == ("methods",) and cell:
+                named = [a for a in cell if repr(a) in msg]
+                if named:
+                    target = ("grid", named[0])
+            self.problems.append(_problem(self.located, target, msg))
+
+    def raise_problems(self, filename: str) -> None:
+        """Raise every problem noted, in file order then the ``--set`` ones, if any."""
+        if self.problems or self.set_problems:
+            unique = {(p.mark.line, p.mark.col, p.message): p for p in self.problems}
+            ordered = sorted(unique.values(), key=lambda p: (p.mark.line, p.mark.col))
+            raise ScenarioError([p.format(filename) for p in ordered]
+                                + list(dict.fromkeys(self.set_problems)))
+
+
+def plan_from_text(text: str, *, filename: str = "<string>", base_dir: Path | None = None,
+                   seeds: int | None = None, duration: float | None = None,
+                   sets: Iterable[str] = ()) -> Plan:
+    """Validate sweep YAML ``text`` and expand it (see :func:`load_plan`)."""
+    cli_sets = ov.parse(sets)
+    sweep, located = load_model_text(text, Sweep, filename=filename)
+    sweep = _reduced(sweep, cli_sets, seeds, duration)
+    kind, base = _kind_and_base(sweep, located, base_dir or Path("."), filename)
+    expansion = _Expansion(sweep, located, kind, base, cli_sets)
+    runs = expansion.expand()
+    expansion.raise_problems(filename)
     return Plan(sweep, None, text, runs)
 
 
