@@ -344,7 +344,42 @@ class Run:
             raise KeyboardInterrupt(self._stop_requested)
         self.run_dir = make_run_dir(self.out, self.scenario)
         sc = self.scenario
-        manifest = Manifest(
+        manifest = self._manifest(sim)
+        self._metadata = self.file_metadata()
+        self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
+        keep_traj = sc.output.trajectory_interval > 0
+        self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
+        self._take_events = getattr(sim, "take_records", None) if sc.output.events else None
+        t0, c0 = time.perf_counter(), time.process_time()
+        companions: dict[str, Companion] = {}
+        status, reason, tb = self._simulate(sim, on_progress, companions)
+        stats = _safe_stats(sim)
+        problem = self._close_files(sim, keep_traj)
+        if problem and status != "failed":
+            status, reason = ("interrupted", "stopped by a second SIGINT") \
+                if problem == "interrupted" else ("failed", problem)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        _remove_temporaries(self.run_dir)
+        if sc.output.ethograms and (status != "complete" or problem):
+            # a writer that failed or died: count only the files that exist
+            self._episodes.keep(episodes_on_disk(self.run_dir) | set(self._pending_empty))
+        companion_status = {  # after the timing: they run in real time
+            name: _finish_companion(handle, stop=status != "complete",
+                                    timeout=30.0 + sc.duration)
+            for name, handle in companions.items()}
+        result = RunResult(self.run_dir, status, self._episodes.summaries(), self._sim_time, wall,
+                           self._write_time, stats, reason, companion_status,
+                           writer_time=self._writer.busy_time, cpu_time=cpu,
+                           write_cpu_time=self._write_cpu,
+                           writer_cpu_time=self._writer.cpu_time,
+                           state_steps=dict(sorted(self._state_steps.items())))
+        self._finish_manifest(manifest, result, tb)
+        return result
+
+    def _manifest(self, sim: Any) -> Manifest:
+        """The run's manifest, started: what was asked for (its outcome comes at the end)."""
+        sc = self.scenario
+        return Manifest(
             self.run_dir,
             scenario=sc.name,
             scenario_file=self.scenario_file,
@@ -360,15 +395,12 @@ class Run:
             files={"ethograms": ETHOGRAM_DIR, "trajectories": TRAJECTORIES,
                    **({"events": EVENTS} if sc.output.events else {})},
         )
-        status, reason, tb = "complete", None, None
-        companions: dict[str, Companion] = {}
-        companion_status: dict[str, str] = {}
-        self._metadata = self.file_metadata()
-        self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
-        keep_traj = sc.output.trajectory_interval > 0
-        self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
-        self._take_events = getattr(sim, "take_records", None) if sc.output.events else None
-        t0, c0 = time.perf_counter(), time.process_time()
+
+    def _simulate(self, sim: Any, on_progress: Callable[[float], None] | None,
+                  companions: dict[str, Companion]) -> tuple[str, str | None, str | None]:
+        """Start the companions (into ``companions``) and simulate: (status, reason,
+        traceback)."""
+        sc = self.scenario
         try:
             for name, start in self.companion_starters.items():
                 companions[name] = start(self.run_dir)
@@ -376,31 +408,30 @@ class Run:
                     on_progress=self._progress(on_progress))
             self._sim_time = max(self._sim_time, float(sc.duration))
         except (_Stop, KeyboardInterrupt) as exc:
-            status = "interrupted"
-            reason = str(exc) or "stopped by SIGINT"
+            return "interrupted", str(exc) or "stopped by SIGINT", None
         except Exception as exc:  # noqa: BLE001 - any failure is recorded, then reported
-            status, reason = "failed", f"{type(exc).__name__}: {exc}"
-            tb = traceback.format_exc()
-        stats = _safe_stats(sim)
-        problem = self._close_files(sim, keep_traj)
-        if problem and status != "failed":
-            status, reason = ("interrupted", "stopped by a second SIGINT") \
-                if problem == "interrupted" else ("failed", problem)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        _remove_temporaries(self.run_dir)
-        if sc.output.ethograms and (status != "complete" or problem):
-            # a writer that failed or died: count only the files that exist
-            self._episodes.keep(episodes_on_disk(self.run_dir) | set(self._pending_empty))
-        for name, handle in companions.items():  # after the timing: they run in real time
-            companion_status[name] = _finish_companion(
-                handle, stop=status != "complete", timeout=30.0 + sc.duration)
-        result = RunResult(self.run_dir, status, self._episodes.summaries(), self._sim_time, wall,
-                           self._write_time, stats, reason, companion_status,
-                           writer_time=self._writer.busy_time, cpu_time=cpu,
-                           write_cpu_time=self._write_cpu,
-                           writer_cpu_time=self._writer.cpu_time,
-                           state_steps=dict(sorted(self._state_steps.items())))
-        fields: dict[str, Any] = {
+            return "failed", f"{type(exc).__name__}: {exc}", traceback.format_exc()
+        return "complete", None, None
+
+    def _finish_manifest(self, manifest: Manifest, result: RunResult, tb: str | None) -> None:
+        """Write the manifest's outcome; a manifest that cannot be written fails ``result``."""
+        fields = self._outcome(result)
+        if tb is not None:
+            fields["traceback"] = tb
+        try:
+            manifest.finish(result.status, reason=result.reason, **fields)
+        except OSError as exc:  # a full disk: the files already written stay valid
+            from ecosim.run_writer import describe_error
+
+            reason = result.reason
+            result.status = "failed"
+            result.reason = (f"{reason + '; ' if reason else ''}the manifest could not be "
+                             f"written: {describe_error(exc, self.run_dir)}")
+
+    def _outcome(self, result: RunResult) -> dict[str, Any]:
+        """The manifest's counts and timings of a finished run."""
+        stats = result.stats
+        return {
             "counts": {
                 **stats,  # the world's own counters; "episodes" below is what was recorded
                 **({"episodes_simulated": stats["episodes"]} if "episodes" in stats else {}),
@@ -411,8 +442,8 @@ class Run:
                 "state_steps": {str(k): v for k, v in result.state_steps.items()},
             },
             "timing": {
-                "wall_s": wall,
-                "cpu_s": cpu,
+                "wall_s": result.wall_time,
+                "cpu_s": result.cpu_time,
                 "sim_s_per_wall_s": result.speed,
                 "ethogram_write_s": self._write_time,
                 "ethogram_write_cpu_s": self._write_cpu,
@@ -423,19 +454,8 @@ class Run:
             "mean_reward_per_episode": self._episodes.mean_rewards(),  # null: no decision
             "mean_reward": result.mean_reward,
             "episodes_without_reward": result.episodes_without_reward,
-            "companions": companion_status,
+            "companions": result.companions,
         }
-        if tb is not None:
-            fields["traceback"] = tb
-        try:
-            manifest.finish(status, reason=reason, **fields)
-        except OSError as exc:  # a full disk: the files already written stay valid
-            from ecosim.run_writer import describe_error
-
-            result.status = "failed"
-            result.reason = (f"{reason + '; ' if reason else ''}the manifest could not be "
-                             f"written: {describe_error(exc, self.run_dir)}")
-        return result
 
     def _close_files(self, sim: Any, keep_traj: bool) -> str | None:
         """Queue the last trajectory rows and wait for every file; a problem, or None."""
