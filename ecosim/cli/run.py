@@ -69,6 +69,19 @@ def prepare(
     """
     text = read_text(file)
     usercode.add_search_paths(file)  # a user's module:Class next to the scenario, or here
+    scenario, located, overrides = _load(file, text, sets, method)
+    scenario = _options(scenario, seed=seed, duration=duration, method=method)
+    _check_sections(scenario, located, overrides, str(file))
+    return scenario, text
+
+
+def _load(file: Path, text: str, sets: list[str] | tuple[str, ...],
+          method: str | None) -> tuple[Scenario, Located, list[ov.Override]]:
+    """The scenario of ``text`` with the ``--set`` items applied, its positions, the items.
+
+    Raises:
+        ScenarioError: every problem of the file (its sections too) and of the items.
+    """
     overrides, problems = ov.parse_all(sets)
     good, more = ov.checked(overrides, Scenario)
     problems += more
@@ -88,6 +101,12 @@ def prepare(
         problems += exc.problems
     if problems:
         raise ScenarioError(list(dict.fromkeys(problems)))
+    return scenario, located, overrides
+
+
+def _options(scenario: Scenario, *, seed: int | None, duration: float | None,
+             method: str | None) -> Scenario:
+    """``scenario`` with ``--seed``, ``--duration`` and ``--method`` applied."""
     changes: dict[str, Any] = {}
     if seed is not None:
         changes["seed"] = seed
@@ -101,35 +120,44 @@ def prepare(
                   f"{', '.join(dropped)}", file=sys.stderr)
         changes["controller.method"] = method
         changes["controller.params"] = kept
-    if changes:
-        try:
-            scenario = override(scenario, **changes)
-        except ScenarioError as exc:  # name the option, not the key it overrides
-            flags = {"seed": "--seed", "duration": "--duration"}
-            raise ScenarioError([
-                next((f"{flag}:{p[len(key) + 1:]}" for key, flag in flags.items()
-                      if p.startswith(f"{key}:")), f"command line: {p}")
-                for p in exc.problems]) from None
+    if not changes:
+        return scenario
+    try:
+        return override(scenario, **changes)
+    except ScenarioError as exc:  # name the option, not the key it overrides
+        flags = {"seed": "--seed", "duration": "--duration"}
+        raise ScenarioError([
+            next((f"{flag}:{p[len(key) + 1:]}" for key, flag in flags.items()
+                  if p.startswith(f"{key}:")), f"command line: {p}")
+            for p in exc.problems]) from None
+
+
+def _check_sections(scenario: Scenario, located: Located, overrides: list[ov.Override],
+                    filename: str) -> None:
+    """The checks after the schema: the controller, the memory, the vision section.
+
+    A section a ``--set`` changed is blamed on that ``--set``: the file's positions would
+    point at the wrong value.
+    """
     touched = {o.path[0] for o in overrides}
-    if "controller" in touched:  # the file's positions would point at the wrong value
+    if "controller" in touched:
         mine = [o for o in overrides if o.path[0] == "controller"]
         bad = controller_problems(scenario.controller, None)
         if bad:
             raise ScenarioError([ov.blame(mine, p.path, p.message) for p in bad])
     else:
-        check_controller(scenario, filename=str(file), located=located)
+        check_controller(scenario, filename=filename, located=located)
     from ecosim.scenario.limits import memory_problems
 
     too_big = memory_problems(scenario, located)
     if too_big:
-        raise ScenarioError([p.format(str(file)) for p in too_big])
+        raise ScenarioError([p.format(filename) for p in too_big])
     if scenario.vision is not None:
         if "vision" in touched:
             _check_vision(scenario.vision, Located(), "--set " + next(
                 o.text for o in reversed(overrides) if o.path[0] == "vision"), positions=False)
         else:
-            _check_vision(scenario.vision, located, str(file))
-    return scenario, text
+            _check_vision(scenario.vision, located, filename)
 
 
 def _section_problems(text: str, filename: str) -> list[str]:
