@@ -44,7 +44,8 @@ EXIT_STATUS = {"complete": 0, "failed": 1, "interrupted": 130}
 TRACKER_DIR = "tracker"
 
 
-def _fail(exc: ScenarioError, filename: str) -> typer.Exit:
+def refuse(exc: ScenarioError, filename: str) -> typer.Exit:
+    """Print every problem of ``exc`` and a count on stderr; the exit (status 2) to raise."""
     for line in exc.problems:
         print(line, file=sys.stderr)
     n = len(exc.problems)
@@ -354,7 +355,7 @@ def run(
         scenario, text = prepare(file, seed=seed, duration=duration, method=method,
                                  sets=sets or ())
     except ScenarioError as exc:
-        raise _fail(exc, str(file)) from None
+        raise refuse(exc, str(file)) from None
     runner = Run(scenario, scenario_text=text, scenario_file=file, out=out,
                  companions=_companions(scenario, text), argv=sys.argv,
                  overrides=list(sets or ()))
@@ -394,7 +395,7 @@ def validate(
     try:
         scenario, _ = prepare(file, method=method, sets=sets or ())
     except ScenarioError as exc:
-        raise _fail(exc, str(file)) from None
+        raise refuse(exc, str(file)) from None
     if print_:
         import yaml
 
@@ -409,7 +410,8 @@ def validate(
 
 
 def docs(
-    out: Annotated[Path | None, typer.Option(help="Where to write (default docs/scenarios.md).")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Where to write (default docs/scenarios.md).")] = None,
 ) -> None:
     """Regenerate docs/scenarios.md from the scenario schema."""
     from ecosim.scenario import docs as scenario_docs
