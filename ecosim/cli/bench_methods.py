@@ -14,6 +14,7 @@ Writes to ``--out`` (default ``runs/bench-methods``, beside the other commands' 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -63,7 +64,8 @@ def plot_curves(curves: pd.DataFrame, problem: str, path: Path) -> None:
         g = df[df.method == m].groupby("episode").greedy_return
         mean, n = g.mean(), g.count()
         sd = g.std(ddof=1).fillna(0.0)
-        half = np.array([cmp.t_quantile(int(c) - 1) if c > 1 else 0.0 for c in n]) * sd / np.sqrt(n)
+        t = np.array([cmp.t_quantile(int(c) - 1) if c > 1 else 0.0 for c in n])
+        half = t * sd / np.sqrt(n)
         style = "-" if m in baselines or m == "random" else "--"
         color = cmap(k % 20)
         ax.plot(mean.index, mean.values, style, color=color, label=m, lw=1.6)
@@ -115,19 +117,28 @@ def _progress(total: int):
 
 def bench_methods(
     problems: Annotated[list[str] | None, typer.Option(
-        "--problems", "-p", help=f"Problems to run, comma-separated or repeated (default: {','.join(SUITE)}).")] = None,
+        "--problems", "-p",
+        help=f"Problems to run, comma-separated or repeated (default: {','.join(SUITE)}).")] = None,
     methods: Annotated[list[str] | None, typer.Option(
-        "--methods", "-m", help="Methods to run (default: every method learning.make knows).")] = None,
-    seeds: Annotated[int | None, typer.Option(help="Seeds per method and problem (default 5; --quick 2).", min=1)] = None,
+        "--methods", "-m",
+        help="Methods to run (default: every method learning.make knows).")] = None,
+    seeds: Annotated[int | None, typer.Option(
+        help="Seeds per method and problem (default 5; --quick 2).", min=1)] = None,
     episodes: Annotated[int | None, typer.Option(
-        help="Training episodes on every problem (default: per problem, see learning.problems.compare.EPISODES).",
+        help="Training episodes on every problem (default: per problem, see "
+             "learning.problems.compare.EPISODES).",
         min=1)] = None,
-    evals: Annotated[int | None, typer.Option(help="Greedy evaluations per run (default 20; --quick 4).", min=1)] = None,
-    out: Annotated[Path, typer.Option(help="Directory for summary.md, summary.csv, curves.csv, <problem>.png.")] = Path("runs/bench-methods"),
+    evals: Annotated[int | None, typer.Option(
+        help="Greedy evaluations per run (default 20; --quick 4).", min=1)] = None,
+    out: Annotated[Path, typer.Option(
+        help="Directory for summary.md, summary.csv, curves.csv, <problem>.png.")
+    ] = Path("runs/bench-methods"),
     quick: Annotated[bool, typer.Option(
-        "--quick", help=f"A smoke run: {QUICK_SEEDS} seeds, 1/{QUICK_DIVISOR} of the episodes, {QUICK_EVALS} evaluations.")] = False,
+        "--quick", help=f"A smoke run: {QUICK_SEEDS} seeds, 1/{QUICK_DIVISOR} of the episodes, "
+                        f"{QUICK_EVALS} evaluations.")] = False,
     quiet: Annotated[bool, typer.Option(
-        "--quiet", "-q", help="No progress bar or progress lines (the final summary line stays).")] = False,
+        "--quiet", "-q",
+        help="No progress bar or progress lines (the final summary line stays).")] = False,
 ) -> None:
     """Compare every learning method on small problems with exactly computed optima."""
     problem_list = _split(problems) or list(SUITE)
@@ -139,12 +150,7 @@ def bench_methods(
         learning.method_class(m)
     n_seeds = seeds if seeds is not None else (QUICK_SEEDS if quick else 5)
     n_evals = evals if evals is not None else (QUICK_EVALS if quick else 20)
-    if episodes is not None:
-        budget: int | dict[str, int] = episodes
-    elif quick:
-        budget = {p: max(10, cmp.EPISODES.get(p, 1000) // QUICK_DIVISOR) for p in problem_list}
-    else:
-        budget = {p: cmp.EPISODES.get(p, 1000) for p in problem_list}
+    budget = _budget(problem_list, episodes, quick)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out: {out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
@@ -152,13 +158,31 @@ def bench_methods(
     total = len(problem_list) * len(method_list) * n_seeds
     bar, update = (None, None) if quiet else _progress(total)
     t0 = time.perf_counter()
-    if bar is not None:
-        with bar:
-            curves, trials = cmp.compare(method_list, problem_list, seeds=n_seeds,
-                                         episodes=budget, evals=n_evals, progress=update)
-    else:
+    with bar if bar is not None else contextlib.nullcontext():
         curves, trials = cmp.compare(method_list, problem_list, seeds=n_seeds,
                                      episodes=budget, evals=n_evals, progress=update)
+    _write(out, curves, trials, problem_list, n_seeds=n_seeds, n_evals=n_evals)
+    failed = sorted({f"{t.method} on {t.problem}" for t in trials if t.error})
+    elapsed = time.perf_counter() - t0
+    print(f"bench-methods: {len(trials)} runs in {elapsed:.1f} s; wrote {out}/summary.md, "
+          f"summary.csv, curves.csv and {len(problem_list)} PNG file(s)")
+    if failed:
+        print(f"bench-methods: {len(failed)} method/problem pair(s) failed: {', '.join(failed)}",
+              file=sys.stderr)
+
+
+def _budget(problem_list: list[str], episodes: int | None, quick: bool) -> int | dict[str, int]:
+    """Training episodes: ``--episodes`` on every problem, else each problem's own."""
+    if episodes is not None:
+        return episodes
+    if quick:
+        return {p: max(10, cmp.EPISODES.get(p, 1000) // QUICK_DIVISOR) for p in problem_list}
+    return {p: cmp.EPISODES.get(p, 1000) for p in problem_list}
+
+
+def _write(out: Path, curves: pd.DataFrame, trials: list[cmp.Trial], problem_list: list[str],
+           *, n_seeds: int, n_evals: int) -> None:
+    """Write curves.csv, summary.csv, summary.md and one PNG per problem into ``out``."""
     summary = cmp.summarise(trials)
     atomic_write_text(out / "curves.csv", curves.to_csv(index=False))
     atomic_write_text(out / "summary.csv", summary.to_csv(index=False))
@@ -175,13 +199,6 @@ def bench_methods(
     atomic_write_text(out / "summary.md", header + cmp.summary_markdown(summary))
     for p in problem_list:
         plot_curves(curves, p, out / f"{p}.png")
-    failed = sorted({f"{t.method} on {t.problem}" for t in trials if t.error})
-    elapsed = time.perf_counter() - t0
-    print(f"bench-methods: {len(trials)} runs in {elapsed:.1f} s; wrote {out}/summary.md, "
-          f"summary.csv, curves.csv and {len(problem_list)} PNG file(s)")
-    if failed:
-        print(f"bench-methods: {len(failed)} method/problem pair(s) failed: {', '.join(failed)}",
-              file=sys.stderr)
 
 
 def register(app: typer.Typer) -> None:
