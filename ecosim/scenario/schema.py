@@ -11,6 +11,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from learning.checks import at_least, at_most
 from learning.records import check_printable
 
 __all__ = [
@@ -48,12 +49,38 @@ class Section(BaseModel):
                               allow_inf_nan=False)
 
 
+# The ranges of the kinds of quantity found in many sections, each written once.
+def _fraction(default: float, description: str, *, positive: bool = False) -> Any:
+    """A chance, or a share of a whole (charge, cloud cover): in [0, 1], (0, 1] if
+    ``positive``."""
+    if positive:
+        return Field(default, gt=0, le=1, description=description)
+    return Field(default, ge=0, le=1, description=description)
+
+
+def _rate(default: float, description: str) -> Any:
+    """Events (Poisson) or charge per second: in [0, 100], 0 never, 100 as fast as the
+    simulation honours."""
+    return Field(default, ge=0, le=100, description=description)
+
+
+def _distance(default: float, description: str) -> Any:
+    """A range or radius (m): in (0, 1e5]."""
+    return Field(default, gt=0, le=1e5, description=description)
+
+
+def _mean_time(default: float, description: str) -> Any:
+    """A mean duration (s): in (0, 1e7]."""
+    return Field(default, gt=0, le=1e7, description=description)
+
+
 class Tower(Section):
     """One hydro tower (Fig. 5)."""
 
     x: float = Field(description="East coordinate of the tower's foot (m).")
     y: float = Field(description="North coordinate of the tower's foot (m).")
-    height: float = Field(30.0, gt=0, le=1000, description="Height of the apex above ground (m).")
+    height: float = Field(30.0, gt=0, le=1000,
+                          description="Height of the apex above ground (m).")
 
 
 class PowerLine(Section):
@@ -74,8 +101,10 @@ def _default_lines() -> list[PowerLine]:
 class World(Section):
     """The plane the ecosystem lives on, and its power lines."""
 
-    width: float = Field(1000.0, gt=0, le=1e6, description="Extent east-west (m); x in [0, width].")
-    height: float = Field(1000.0, gt=0, le=1e6, description="Extent north-south (m); y in [0, height].")
+    width: float = Field(1000.0, gt=0, le=1e6,
+                         description="Extent east-west (m); x in [0, width].")
+    height: float = Field(1000.0, gt=0, le=1e6,
+                          description="Extent north-south (m); y in [0, height].")
     lines: list[PowerLine] = Field(
         default_factory=_default_lines, max_length=1000,
         description="Power lines (default: two parallel lines of 6 towers). An empty list is "
@@ -83,9 +112,11 @@ class World(Section):
                     "and meet adversaries; lightning (which strikes near lines) and EMF faults "
                     "never happen.")
     inspection_interval: float = Field(
-        60.0, ge=0.1, le=1e7, description="A tower needs inspection again this long after its last one (s).")
+        60.0, ge=0.1, le=1e7,
+        description="A tower needs inspection again this long after its last one (s).")
     tower_detect_range: float = Field(
-        25.0, gt=0, le=1e4, description="A swarm detects a tower within this distance (m) (Table 4, states 10, 13).")
+        25.0, gt=0, le=1e4,
+        description="A swarm detects a tower within this distance (m) (Table 4, states 10, 13).")
 
     @model_validator(mode="after")
     def _towers_inside(self) -> World:
@@ -103,53 +134,61 @@ class World(Section):
 class Sunlight(Section):
     """Sunlight with a day cycle and cloud cover (Table 4: weak / plenty of sunlight)."""
 
-    day_length: float = Field(120.0, ge=1, le=1e7, description="Length of one day-night cycle (s).")
-    start_phase: float = Field(0.25, ge=0, le=1, description="Phase of the day at t = 0 (0 midnight, 0.5 noon).")
-    peak: float = Field(1.0, gt=0, le=1, description="Irradiance at noon under a clear sky (0..1).")
-    cloud_mean: float = Field(0.3, ge=0, le=1, description="Mean cloud cover (0 clear .. 1 overcast).")
-    cloud_change_rate: float = Field(0.05, ge=0, le=100, description="Rate at which cloud cover changes regime (per s).")
-    weak_threshold: float = Field(0.35, ge=0, le=1, description="Irradiance below this is 'weak sunlight'.")
+    day_length: float = Field(120.0, ge=1, le=1e7,
+                              description="Length of one day-night cycle (s).")
+    start_phase: float = _fraction(0.25, "Phase of the day at t = 0 (0 midnight, 0.5 noon).")
+    peak: float = _fraction(1.0, "Irradiance at noon under a clear sky (0..1).", positive=True)
+    cloud_mean: float = _fraction(0.3, "Mean cloud cover (0 clear .. 1 overcast).")
+    cloud_change_rate: float = _rate(0.05, "Rate at which cloud cover changes regime (per s).")
+    weak_threshold: float = _fraction(0.35, "Irradiance below this is 'weak sunlight'.")
 
 
 class Wind(Section):
     """Wind with gusts; high winds endanger bots on wires."""
 
     mean: float = Field(4.0, ge=0, le=200, description="Mean wind speed outside storms (m/s).")
-    gust_rate: float = Field(0.1, ge=0, le=100, description="Gusts per second (Poisson).")
-    gust_strength: float = Field(8.0, ge=0, le=200, description="Mean extra speed of a gust (m/s).")
+    gust_rate: float = _rate(0.1, "Gusts per second (Poisson).")
+    gust_strength: float = Field(8.0, ge=0, le=200,
+                                 description="Mean extra speed of a gust (m/s).")
     gust_duration: float = Field(1.0, gt=0, le=1e6, description="Mean duration of a gust (s).")
-    high_threshold: float = Field(14.0, gt=0, le=500, description="Wind at or above this is 'high winds' (m/s).")
-    blow_off_chance: float = Field(
-        0.02, ge=0, le=1, description="Chance per second that high winds knock a bot off a wire.")
-    fall_kill_chance: float = Field(
-        0.5, ge=0, le=1, description="Chance that a bot knocked off a wire by the wind is destroyed by the fall.")
+    high_threshold: float = Field(14.0, gt=0, le=500,
+                                  description="Wind at or above this is 'high winds' (m/s).")
+    blow_off_chance: float = _fraction(
+        0.02, "Chance per second that high winds knock a bot off a wire.")
+    fall_kill_chance: float = _fraction(
+        0.5, "Chance that a bot knocked off a wire by the wind is destroyed by the fall.")
 
 
 class Storms(Section):
     """Storms raise the wind and bring lightning."""
 
-    rate: float = Field(1 / 120, ge=0, le=100, description="Storms per second (Poisson); 0 disables storms.")
-    duration: float = Field(25.0, gt=0, le=1e7, description="Mean storm duration (s, exponential).")
+    rate: float = _rate(1 / 120, "Storms per second (Poisson); 0 disables storms.")
+    duration: float = _mean_time(25.0, "Mean storm duration (s, exponential).")
     intensity: float = Field(12.0, ge=0, le=200, description="Extra wind during a storm (m/s).")
 
 
 class Lightning(Section):
     """Lightning strikes during storms, near towers and wires (§14)."""
 
-    strike_rate: float = Field(0.5, ge=0, le=100, description="Strikes per second during a storm (Poisson).")
-    danger_radius: float = Field(60.0, gt=0, le=1e5, description="Swarms within this distance of a strike are in danger (m).")
-    warning_time: float = Field(2.0, ge=0, le=1e5, description="How long a strike zone stays dangerous (s).")
-    damage: float = Field(0.3, ge=0, le=1, description="Charge lost by a bot on a wire or tower inside the radius.")
-    kill_chance: float = Field(0.1, ge=0, le=1, description="Chance that a bot on a wire inside the radius is destroyed.")
-    near_line_spread: float = Field(30.0, ge=0, le=1e5, description="Spread of strike positions about the lines (m).")
+    strike_rate: float = _rate(0.5, "Strikes per second during a storm (Poisson).")
+    danger_radius: float = _distance(
+        60.0, "Swarms within this distance of a strike are in danger (m).")
+    warning_time: float = Field(2.0, ge=0, le=1e5,
+                                description="How long a strike zone stays dangerous (s).")
+    damage: float = _fraction(0.3, "Charge lost by a bot on a wire or tower inside the radius.")
+    kill_chance: float = _fraction(
+        0.1, "Chance that a bot on a wire inside the radius is destroyed.")
+    near_line_spread: float = Field(30.0, ge=0, le=1e5,
+                                    description="Spread of strike positions about the lines (m).")
 
 
 class Emf(Section):
     """Electromagnetic-field faults on the lines, detectable within range."""
 
-    fault_rate: float = Field(1 / 90, ge=0, le=100, description="Faults per second over all lines (Poisson).")
-    duration: float = Field(30.0, gt=0, le=1e7, description="Mean fault duration (s).")
-    detect_range: float = Field(40.0, gt=0, le=1e5, description="A swarm on or near a line detects a fault within this distance (m).")
+    fault_rate: float = _rate(1 / 90, "Faults per second over all lines (Poisson).")
+    duration: float = _mean_time(30.0, "Mean fault duration (s).")
+    detect_range: float = _distance(
+        40.0, "A swarm on or near a line detects a fault within this distance (m).")
 
 
 class Adversaries(Section):
@@ -158,11 +197,12 @@ class Adversaries(Section):
     kind: str = Field("fox", description="Label of the kind (written in trajectories).")
     count: int = Field(3, ge=0, le=100_000, description="How many.")
     speed: float = Field(3.0, ge=0, le=100, description="Roaming and hunting speed (m/s).")
-    sensor_range: float = Field(50.0, gt=0, le=1e5, description="Hunts bots on the ground within this distance (m).")
-    attack_range: float = Field(3.0, gt=0, le=1e5, description="Attacks bots within this distance (m).")
-    attack_drain: float = Field(0.05, ge=0, le=1, description="Charge drained per attack from each bot in range.")
-    attack_interval: float = Field(0.5, ge=0.01, le=1e6, description="Time between attacks (s).")
-    kill_chance: float = Field(0.05, ge=0, le=1, description="Chance that an attack destroys a bot.")
+    sensor_range: float = _distance(50.0, "Hunts bots on the ground within this distance (m).")
+    attack_range: float = _distance(3.0, "Attacks bots within this distance (m).")
+    attack_drain: float = _fraction(0.05, "Charge drained per attack from each bot in range.")
+    attack_interval: float = Field(0.5, ge=0.01, le=1e6,
+                                   description="Time between attacks (s).")
+    kill_chance: float = _fraction(0.05, "Chance that an attack destroys a bot.")
 
 
 class Speeds(Section):
@@ -176,17 +216,19 @@ class Speeds(Section):
 class SwarmRule(Section):
     """When bots form, merge and disperse swarms."""
 
-    min_size: int = Field(2, ge=2, le=1_000_000, description="Bots in range of each other form a swarm from this many (thesis: two).")
-    max_size: int = Field(8, ge=2, le=1_000_000, description="A swarm over this size disperses.")
+    min_size: int = Field(
+        2, ge=2, le=1_000_000,
+        description="Bots in range of each other form a swarm from this many (thesis: two).")
+    max_size: int = Field(8, ge=2, le=1_000_000,
+                          description="A swarm over this size disperses.")
     disperse_time: float = Field(
-        3.0, ge=0, le=1e6, description="After a dispersal the bots move apart and join no swarm for this long (s).")
+        3.0, ge=0, le=1e6,
+        description="After a dispersal the bots move apart and join no swarm for this long (s).")
 
     @model_validator(mode="after")
     def _ordered(self) -> SwarmRule:
         """``max_size`` is at least ``min_size``."""
-        if self.max_size < self.min_size:
-            raise ValueError(
-                f"max_size: expected at least min_size ({self.min_size}) (got {self.max_size})")
+        at_least("max_size", self.max_size, "min_size", self.min_size)
         return self
 
 
@@ -196,29 +238,34 @@ class Bots(Section):
     count: int = Field(40, ge=0, le=10_000_000, description=(
         "Bots at the start (a run whose bots would not fit in this machine's memory is "
         "refused before it starts, with the estimate)."))
-    initial_charge: float = Field(0.8, ge=0, le=1, description="Battery charge at the start (0..1).")
-    initial_charge_spread: float = Field(0.15, ge=0, le=1, description="Uniform spread about the initial charge.")
-    low_charge_threshold: float = Field(0.3, ge=0, le=1, description="Average swarm charge below this is 'low energy' (Tables 4, 6).")
-    sensor_range: float = Field(30.0, gt=0, le=1e5, description="Detects bots, adversaries and towers within this distance (m).")
+    initial_charge: float = _fraction(0.8, "Battery charge at the start (0..1).")
+    initial_charge_spread: float = _fraction(0.15, "Uniform spread about the initial charge.")
+    low_charge_threshold: float = _fraction(
+        0.3, "Average swarm charge below this is 'low energy' (Tables 4, 6).")
+    sensor_range: float = _distance(
+        30.0, "Detects bots, adversaries and towers within this distance (m).")
     speed: Speeds = Field(default_factory=Speeds, description="Crawling speeds.")
-    solar_recharge: float = Field(0.04, ge=0, le=100, description="Charge gained per second in full sunlight while recharging.")
-    passive_solar: float = Field(
-        0.5, ge=0, le=1,
-        description="Fraction of the solar gain collected while doing anything but Recharge or Shut down "
-                    "(the cells are always in the light; Recharge turns them to the sun).")
-    idle_drain: float = Field(0.002, ge=0, le=100, description="Charge lost per second when idle.")
-    move_drain: float = Field(0.006, ge=0, le=100, description="Charge lost per second when crawling.")
-    dormant_removal: float = Field(90.0, gt=0, le=1e7, description="A shut-down bot with no charge is removed after this long (s).")
-    wake_charge: float = Field(
-        0.1, gt=0, le=1, description="A shut-down bot recharging in sunlight wakes up at this charge.")
+    solar_recharge: float = _rate(
+        0.04, "Charge gained per second in full sunlight while recharging.")
+    passive_solar: float = _fraction(
+        0.5, "Fraction of the solar gain collected while doing anything but Recharge or "
+             "Shut down (the cells are always in the light; Recharge turns them to the sun).")
+    idle_drain: float = _rate(0.002, "Charge lost per second when idle.")
+    move_drain: float = _rate(0.006, "Charge lost per second when crawling.")
+    dormant_removal: float = _mean_time(
+        90.0, "A shut-down bot with no charge is removed after this long (s).")
+    wake_charge: float = _fraction(
+        0.1, "A shut-down bot recharging in sunlight wakes up at this charge.", positive=True)
     rapid_speed_factor: float = Field(
         2.0, ge=1, le=100, description="'Search rapid' moves this many times faster than 'search'.")
     rapid_drain_factor: float = Field(
-        3.0, ge=1, le=100, description="'Search rapid' drains this many times more charge than crawling.")
+        3.0, ge=1, le=100,
+        description="'Search rapid' drains this many times more charge than crawling.")
     swarm: SwarmRule = Field(default_factory=SwarmRule, description="Swarm formation rules.")
     spawn_area: Literal["uniform", "near_lines"] = Field("uniform", description="Where bots start.")
     arrival_rate: float = Field(
-        0.0, ge=0, le=1000, description="New bots arriving per second (Poisson), placed like the first ones; 0: none.")
+        0.0, ge=0, le=1000,
+        description="New bots arriving per second (Poisson), placed like the first ones; 0: none.")
 
 
 class EpisodeRule(Section):
@@ -231,17 +278,20 @@ class EpisodeRule(Section):
     @model_validator(mode="after")
     def _ordered(self) -> EpisodeRule:
         """``max`` is at least ``min``."""
-        if self.max < self.min:
-            raise ValueError(f"max: expected at least min ({self.min:g}) (got {self.max:g})")
+        at_least("max", self.max, "min", self.min)
         return self
 
 
 class ControllerSpec(Section):
     """The learning method each swarm's Controller runs (``learning.make(method, **params)``)."""
 
-    method: str = Field("irc", description="Method name known to learning.make (random irc rcrc ac acrc mc toe eoe, baselines).")
-    params: dict[str, Any] = Field(default_factory=dict, description="The method's hyperparameters.")
-    decide_by_reward: bool = Field(False, description="Ethogram d = 1 when r >= r_ref instead of by the choice.")
+    method: str = Field(
+        "irc", description="Method name known to learning.make (random irc rcrc ac acrc mc toe "
+                           "eoe, baselines).")
+    params: dict[str, Any] = Field(default_factory=dict,
+                                   description="The method's hyperparameters.")
+    decide_by_reward: bool = Field(
+        False, description="Ethogram d = 1 when r >= r_ref instead of by the choice.")
 
 
 class Output(Section):
@@ -250,8 +300,12 @@ class Output(Section):
     dir: str = Field("runs", description="Parent folder of run directories.")
     ethograms: bool = Field(True, description="Write one Parquet ethogram per episode.")
     trajectory_interval: float = Field(
-        1.0, ge=0, le=1e7, description="Sample bot and adversary positions this often (s, 0 or at least 0.01); 0 disables.")
-    events: bool = Field(True, description="Write events.parquet: storms, strikes, faults, attacks, deaths, swarm changes, inspections (docs/ecosystem.md).")
+        1.0, ge=0, le=1e7,
+        description="Sample bot and adversary positions this often (s, 0 or at least 0.01); "
+                    "0 disables.")
+    events: bool = Field(
+        True, description="Write events.parquet: storms, strikes, faults, attacks, deaths, "
+                          "swarm changes, inspections (docs/ecosystem.md).")
 
     @model_validator(mode="after")
     def _sampling(self) -> Output:
@@ -266,11 +320,14 @@ class Scenario(Section):
     """A whole ecosystem scenario."""
 
     name: str = Field("unnamed", min_length=1, max_length=200,
-                      description="Scenario name (in manifests and file metadata); printable characters only.")
+                      description="Scenario name (in manifests and file metadata); printable "
+                                  "characters only.")
     description: str = Field("", description="Free text.")
     seed: int = Field(0, ge=0, description="Seed of every random stream of the run.")
-    duration: float = Field(120.0, gt=0, le=1e8, description="Simulated time to run (s, at most 1e8: three years).")
-    decision_step: float = Field(0.2, ge=0.001, le=1e6, description="Time between swarm decisions (s).")
+    duration: float = Field(120.0, gt=0, le=1e8,
+                            description="Simulated time to run (s, at most 1e8: three years).")
+    decision_step: float = Field(0.2, ge=0.001, le=1e6,
+                                 description="Time between swarm decisions (s).")
     episode: EpisodeRule = Field(default_factory=EpisodeRule, description="Episode lengths.")
     world: World = Field(default_factory=World, description="The world and its power lines.")
     sunlight: Sunlight = Field(default_factory=Sunlight, description="Sunlight.")
@@ -281,10 +338,12 @@ class Scenario(Section):
     adversaries: list[Adversaries] = Field(default_factory=lambda: [Adversaries()],
                                            description="Adversary populations.")
     bots: Bots = Field(default_factory=Bots, description="The bot population.")
-    controller: ControllerSpec = Field(default_factory=ControllerSpec, description="Learning method.")
+    controller: ControllerSpec = Field(default_factory=ControllerSpec,
+                                       description="Learning method.")
     output: Output = Field(default_factory=Output, description="Output options.")
     vision: dict[str, Any] | None = Field(
-        None, description="Optional tracker section (see docs/vision.md); with it `ecosim run` also starts the tracker.")
+        None, description="Optional tracker section (see docs/vision.md); with it `ecosim run` "
+                          "also starts the tracker.")
 
     @field_validator("name")
     @classmethod
@@ -294,8 +353,5 @@ class Scenario(Section):
     @model_validator(mode="after")
     def _steps_fit(self) -> Scenario:
         """``decision_step`` is at most ``episode.min`` (an episode holds a decision)."""
-        if self.decision_step > self.episode.min:
-            raise ValueError(
-                f"decision_step: expected at most episode.min ({self.episode.min:g} s) "
-                f"(got {self.decision_step:g})")
+        at_most("decision_step", self.decision_step, "episode.min", self.episode.min, unit="s")
         return self
