@@ -170,7 +170,8 @@ class RunResult:
         return self.sim_time / self.wall_time if self.wall_time > 0 else float("inf")
 
 
-def make_run_dir(parent: str | Path, scenario: Scenario, *, now: _dt.datetime | None = None) -> Path:
+def make_run_dir(parent: str | Path, scenario: Scenario, *,
+                 now: _dt.datetime | None = None) -> Path:
     """Create and return a fresh run directory ``<name>-seed<N>-<UTC time>`` under ``parent``.
 
     A counter suffix (``-2``, ``-3``, ...) keeps two runs started in the same second apart

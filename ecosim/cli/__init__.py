@@ -47,7 +47,8 @@ def rich_help() -> bool:
 
 app = typer.Typer(
     name="ecosim",
-    help="Swarm-robotics reinforcement learning testbeds (Henry's thesis): run, track, sweep, report.",
+    help="Swarm-robotics reinforcement learning testbeds (Henry's thesis): run, track, sweep, "
+         "report.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,

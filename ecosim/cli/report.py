@@ -12,9 +12,11 @@ __all__ = ["register", "report"]
 
 def report(
     directory: Annotated[Path, typer.Argument(help="A sweep folder (or any folder of runs).")],
-    out: Annotated[Path | None, typer.Option(help="Where to write (default: DIRECTORY/report).")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Where to write (default: DIRECTORY/report).")] = None,
     fraction: Annotated[float, typer.Option(
-        min=0.01, max=1.0, help="Share of the episodes, at the end, over which methods are compared.")] = 0.5,
+        min=0.01, max=1.0,
+        help="Share of the episodes, at the end, over which methods are compared.")] = 0.5,
 ) -> None:
     """Draw Fig. 13-22 (PNG) and write report.md: who is ahead, by how much, with a test."""
     from analysis.report import build_report

@@ -180,7 +180,8 @@ class RunRecords:
             dormant=_np(traj, "dormant", False)[order].astype(bool),
             ev_t=_np(ev, "t", 0.0)[eo], ev_kind=np.array(ev.column("kind").to_pylist(),
                                                          dtype=object)[eo],
-            ev_x=_np(ev, "x", np.nan)[eo].astype(float), ev_y=_np(ev, "y", np.nan)[eo].astype(float),
+            ev_x=_np(ev, "x", np.nan)[eo].astype(float),
+            ev_y=_np(ev, "y", np.nan)[eo].astype(float),
             ev=extra, status=status, notes=notes, has_events=has_events,
         )
 

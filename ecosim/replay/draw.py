@@ -49,7 +49,8 @@ class Viewport:
     def px(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Pixel column and row (rounded) of world points."""
         c = np.rint(self.margin + np.asarray(x, float) * self.scale).astype(np.int64)
-        r = np.rint(self.margin + (self.height - np.asarray(y, float)) * self.scale).astype(np.int64)
+        r = np.rint(self.margin + (self.height - np.asarray(y, float)) * self.scale)
+        r = r.astype(np.int64)
         return c, r
 
     def length(self, metres: float) -> int:

@@ -188,7 +188,8 @@ def load_model_text(
     if problems and data is None:
         raise ScenarioError([p.format(filename) for p in problems])
     if not isinstance(data, dict):
-        problems.append(Problem(located.mark(()), (), f"expected a mapping of keys at the top (got {_got(data)})"))
+        problems.append(Problem(located.mark(()), (),
+                                f"expected a mapping of keys at the top (got {_got(data)})"))
         raise ScenarioError([p.format(filename) for p in problems])
     try:
         model = model_cls.model_validate(data, strict=strict)

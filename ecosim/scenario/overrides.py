@@ -28,8 +28,18 @@ from ecosim.errors import ScenarioError
 from ecosim.scenario.loader import _child, _unwrap, problems_from_validation
 from ecosim.scenario.yamlpos import Located, Path, format_path
 
-__all__ = ["Override", "apply", "blame", "checked", "key_problems", "override_model", "parse", "parse_all", "to_nested",
-           "validate"]
+__all__ = [
+    "Override",
+    "apply",
+    "blame",
+    "checked",
+    "key_problems",
+    "override_model",
+    "parse",
+    "parse_all",
+    "to_nested",
+    "validate",
+]
 
 M = TypeVar("M", bound=BaseModel)
 _SEGMENT = re.compile(r"[A-Za-z_][\w-]*|\d+")
@@ -105,7 +115,8 @@ def checked(overrides: Iterable[Override], model_cls: type[BaseModel]
             if models and isinstance(key, str) and key not in models[0].model_fields:
                 known = sorted(models[0].model_fields)
                 close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-                hint = f"did you mean {close[0]!r}?" if close else f"expected one of: {', '.join(known)}"
+                hint = (f"did you mean {close[0]!r}?" if close
+                        else f"expected one of: {', '.join(known)}")
                 problems.append(o.problem(f"unknown key {key!r} ({hint})"))
                 break
             if models and isinstance(key, int):
@@ -116,8 +127,8 @@ def checked(overrides: Iterable[Override], model_cls: type[BaseModel]
             if child is None:
                 if any(a is Any for a in _unwrap(annotation)):
                     break  # a free-form mapping (controller.params, vision): anything goes
-                if isinstance(key, str) and any(
-                        getattr(a, "__origin__", None) in (list, tuple) for a in _unwrap(annotation)):
+                if isinstance(key, str) and any(getattr(a, "__origin__", None) in (list, tuple)
+                                                for a in _unwrap(annotation)):
                     problems.append(o.problem(f"{format_path(o.path[:depth])} is a list: "
                                               f"expected an index (got {key!r})"))
                 else:

@@ -27,7 +27,15 @@ from typing import Any
 
 from ecosim.errors import EcosimError, Problem, ProblemsError
 
-__all__ = ["Kind", "KindProblem", "deep_merge", "get_kind", "kind_names", "register_kind", "resolve"]
+__all__ = [
+    "Kind",
+    "KindProblem",
+    "deep_merge",
+    "get_kind",
+    "kind_names",
+    "register_kind",
+    "resolve",
+]
 
 
 class KindProblem(ProblemsError):
@@ -119,7 +127,8 @@ def _base_scenario(base: str | None) -> dict[str, Any]:
 
 
 def prepare_ecosystem(base: str | None, overrides: Mapping[str, Any], *, method: str,
-                      params: Mapping[str, Any], seed: int, duration: float | None) -> dict[str, Any]:
+                      params: Mapping[str, Any], seed: int,
+                      duration: float | None) -> dict[str, Any]:
     """The scenario of one ecosystem run: base file, overrides, then method, seed, duration."""
     from pydantic import ValidationError
 

@@ -55,8 +55,10 @@ class MethodSpec(_Section):
 
     axes: list[str] | None = Field(
         None, description="Grid axes this method takes as parameters (default: every axis).")
-    params: dict[str, Any] = Field(default_factory=dict, description="Fixed parameters of the method.")
-    label: str | None = Field(None, description="Name in figures and the report (default: the method upper-cased).")
+    params: dict[str, Any] = Field(default_factory=dict,
+                                   description="Fixed parameters of the method.")
+    label: str | None = Field(
+        None, description="Name in figures and the report (default: the method upper-cased).")
 
 
 class RunEntry(_Section):
@@ -64,27 +66,29 @@ class RunEntry(_Section):
 
     method: str = Field(description="Method name known to learning.make.")
     params: dict[str, Any] = Field(default_factory=dict, description="The method's parameters.")
-    seeds: list[int] | None = Field(None, description="Seeds of this cell (default: the sweep's seeds).")
+    seeds: list[int] | None = Field(
+        None, description="Seeds of this cell (default: the sweep's seeds).")
 
 
 class Sweep(_Section):
     """A whole sweep file."""
 
     name: str = Field(min_length=1, max_length=200,
-                      description="Sweep name (the default output folder is runs/sweeps/<name>); printable characters.")
+                      description="Sweep name (the default output folder is "
+                                  "runs/sweeps/<name>); printable characters.")
     description: str = Field("", description="Free text (which figure it reproduces).")
-    kind: str = Field("ecosystem", description="What one run is: ecosystem (ecosim run) or tracker (ecosim track).")
+    kind: str = Field(
+        "ecosystem",
+        description="What one run is: ecosystem (ecosim run) or tracker (ecosim track).")
     scenario: str | None = Field(
-        None, description="Base scenario file, relative to the sweep file (default: every field's default).")
-    duration: float | None = Field(None, gt=0, le=1e8, allow_inf_nan=False,
-                                   description="Duration of every run (s); overrides the base scenario.")
-
-    @field_validator("name")
-    @classmethod
-    def _printable(cls, v: str) -> str:
-        return check_printable(v)  # no terminal escapes echoed from a name
+        None, description="Base scenario file, relative to the sweep file (default: every "
+                          "field's default).")
+    duration: float | None = Field(
+        None, gt=0, le=1e8, allow_inf_nan=False,
+        description="Duration of every run (s); overrides the base scenario.")
     overrides: dict[str, Any] = Field(
-        default_factory=dict, description="Scenario fields replaced in every run (nested like the scenario).")
+        default_factory=dict,
+        description="Scenario fields replaced in every run (nested like the scenario).")
     seeds: int | list[int] | SeedRange = Field(
         10, description="Seeds of every cell: a count N (seeds 0..N-1), a list, or {start, count}.")
     grid: dict[str, list[Any]] = Field(
@@ -92,10 +96,19 @@ class Sweep(_Section):
     methods: dict[str, MethodSpec] = Field(
         default_factory=dict, description="Methods in the grid: name -> {axes, params, label}.")
     runs: list[RunEntry] = Field(default_factory=list, description="Extra cells listed one by one.")
-    out: str | None = Field(None, description="Output folder (default runs/sweeps/<name>); --out overrides.")
-    figures: list[int] = Field(default_factory=list, description="Thesis figure numbers this sweep reproduces (labels only).")
+    out: str | None = Field(
+        None, description="Output folder (default runs/sweeps/<name>); --out overrides.")
+    figures: list[int] = Field(
+        default_factory=list,
+        description="Thesis figure numbers this sweep reproduces (labels only).")
     reward_range: tuple[float, float] = Field(
-        (0.0, 1.0), description="Range of the reward function, for the normalised metrics (Table 6, Eq. 21: [0, 1]).")
+        (0.0, 1.0), description="Range of the reward function, for the normalised metrics "
+                                "(Table 6, Eq. 21: [0, 1]).")
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v: str) -> str:
+        return check_printable(v)  # no terminal escapes echoed from a name
 
     @field_validator("seeds")
     @classmethod
