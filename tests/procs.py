@@ -72,14 +72,28 @@ def running(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-def wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
-    """Poll ``cond`` every 20 ms; fail the test naming ``what`` after ``timeout`` s."""
+def wait_for(cond: Callable[[], bool], timeout: float, what: str, *,
+             every: float = 0.02) -> None:
+    """Poll ``cond`` every ``every`` s; fail the test naming ``what`` after ``timeout`` s."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if cond():
             return
-        time.sleep(0.02)
+        time.sleep(every)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def signal_when(proc: subprocess.Popen, sig: int, cond: Callable[[], bool], timeout: float,
+                what: str, *, every: float = 0.02) -> tuple[str, str]:
+    """Send ``sig`` to ``proc`` once ``cond`` holds (see :func:`wait_for`); return what it
+    wrote, (stdout, stderr), by the time it ended.  ``proc`` is killed if it outlives this."""
+    try:
+        wait_for(cond, timeout, what, every=every)
+        proc.send_signal(sig)
+        return proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
 
 
 def wait_gone(pids: list[int], timeout: float = 10.0) -> None:

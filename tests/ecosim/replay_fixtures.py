@@ -41,22 +41,21 @@ def world() -> WorldView:
     return WorldView.from_scenario(SCENARIO)
 
 
+_COLUMNS = ("kind", "id", "x", "y", "z", "support", "swarm", "leader", "charge", "state", "action",
+            "dormant")
+
+
 def bot_rows(t: float) -> list[dict]:
     x1 = 200.0 + 5.0 * t
-    return [
-        {"kind": "bot", "id": 1, "x": x1, "y": 500.0, "z": 30.0, "support": "wire", "swarm": 3, "leader": True,
-             "charge": 0.8, "state": 11, "action": 3, "dormant": False},
-        {"kind": "bot", "id": 2, "x": x1 - 20.0, "y": 500.0, "z": 30.0, "support": "wire", "swarm": 3,
-             "leader": False, "charge": 0.6, "state": 11, "action": 3, "dormant": False},
-        {"kind": "bot", "id": 5, "x": 300.0, "y": 200.0, "z": 0.0, "support": "ground", "swarm": None,
-             "leader": False, "charge": 0.25, "state": 17, "action": 1, "dormant": False},
-        {"kind": "bot", "id": 6, "x": 700.0, "y": 800.0, "z": 0.0, "support": "ground", "swarm": None,
-             "leader": False, "charge": 0.0, "state": 17, "action": 2, "dormant": True},
-        {"kind": "bot", "id": 7, "x": 200.0, "y": 500.0, "z": min(30.0, t), "support": "tower", "swarm": 4,
-             "leader": True, "charge": 0.9, "state": 13, "action": 11, "dormant": False},
-        {"kind": "fox", "id": 0, "x": 100.0 + t, "y": 900.0, "z": 0.0, "support": "ground", "swarm": None,
-             "leader": None, "charge": None, "state": None, "action": None, "dormant": None},
+    rows = [  # kind, id, x, y, z, support, swarm, leader, charge, state, action, dormant
+        ("bot", 1, x1, 500.0, 30.0, "wire", 3, True, 0.8, 11, 3, False),
+        ("bot", 2, x1 - 20.0, 500.0, 30.0, "wire", 3, False, 0.6, 11, 3, False),
+        ("bot", 5, 300.0, 200.0, 0.0, "ground", None, False, 0.25, 17, 1, False),
+        ("bot", 6, 700.0, 800.0, 0.0, "ground", None, False, 0.0, 17, 2, True),
+        ("bot", 7, 200.0, 500.0, min(30.0, t), "tower", 4, True, 0.9, 13, 11, False),
+        ("fox", 0, 100.0 + t, 900.0, 0.0, "ground", None, None, None, None, None, None),
     ]
+    return [dict(zip(_COLUMNS, r)) for r in rows]
 
 
 def trajectory(until: int = 60) -> pa.Table:

@@ -8,14 +8,13 @@ import pty
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
-from procs import read_pty
+from procs import read_pty, signal_when
 
 import learning
 from ecosim.cli.run import prepare
@@ -41,7 +40,8 @@ def _ethograms(run_dir: Path) -> pd.DataFrame:
 def test_every_shipped_scenario_runs(path: Path, tmp_path: Path) -> None:
     """`ecosim run SCENARIO --duration 4` completes and leaves readable files."""
     proc = subprocess.run(
-        [sys.executable, "-m", "ecosim", "run", str(path), "--duration", "4", "--out", str(tmp_path)],
+        [sys.executable, "-m", "ecosim", "run", str(path), "--duration", "4",
+         "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
     run_dir = _only_run_dir(tmp_path)
@@ -49,11 +49,13 @@ def test_every_shipped_scenario_runs(path: Path, tmp_path: Path) -> None:
     assert man["status"] == "complete" and man["counts"]["episodes"] >= 1
     assert "files" in proc.stdout and str(run_dir) in proc.stdout
     assert "simulating" not in proc.stderr  # no progress bar when stderr is not a terminal
-    assert ds.dataset(run_dir / "ethograms", format="parquet").to_table().num_rows == man["counts"]["rows"]
+    rows = ds.dataset(run_dir / "ethograms", format="parquet").to_table().num_rows
+    assert rows == man["counts"]["rows"]
     assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
     if load(path).vision is not None:  # the tracker ran beside the world, in its own folder
         assert man["companions"] == {"tracker": "complete"}
-        assert json.loads((run_dir / "tracker" / "manifest.json").read_text())["status"] == "complete"
+        tracker = json.loads((run_dir / "tracker" / "manifest.json").read_text())
+        assert tracker["status"] == "complete"
 
 
 def _run_storm(tmp_path: Path, seed: int, name: str) -> pd.DataFrame:
@@ -90,20 +92,13 @@ def test_sigint_leaves_readable_files_and_an_interrupted_manifest(tmp_path: Path
         [sys.executable, "-m", "ecosim", "run", str(ROOT / "scenarios" / "storm.yaml"),
          "--duration", "36000", "--out", str(tmp_path), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            runs = list(tmp_path.iterdir())
-            if runs and len(list((runs[0] / "ethograms").glob("*.parquet"))) >= 2:
-                break
-            time.sleep(0.05)
-        else:
-            pytest.fail("the run wrote no ethogram within 120 s")
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+
+    def two_episodes() -> bool:
+        runs = list(tmp_path.iterdir())
+        return bool(runs) and len(list((runs[0] / "ethograms").glob("*.parquet"))) >= 2
+
+    out, err = signal_when(proc, signal.SIGINT, two_episodes, 120, "two ethogram files",
+                           every=0.05)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     run_dir = _only_run_dir(tmp_path)

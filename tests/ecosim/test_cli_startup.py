@@ -1,14 +1,17 @@
-"""Ctrl-C while `ecosim` is still importing its commands: exit 130, no traceback (issue 11, class 5)."""
+"""Ctrl-C while `ecosim` is still importing its commands: exit 130, no traceback.
+
+(issue 11, class 5)
+"""
 
 from __future__ import annotations
 
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from procs import signal_when
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -28,15 +31,11 @@ def test_ctrl_c_during_start_up_imports_exits_130_quietly(lib: str) -> None:
         [sys.executable, "-m", "ecosim", "run", str(ROOT / "scenarios" / "calm.yaml"),
          "--duration", "1000", "--out", "/nonexistent-never-written"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 30
-        while not _importing(proc.pid, lib) and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.001)
+
+    def importing() -> bool:
         assert proc.poll() is None, "the command ended before the signal"
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+        return _importing(proc.pid, lib)
+
+    _, err = signal_when(proc, signal.SIGINT, importing, 30, f"{lib} to be loaded", every=0.001)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err

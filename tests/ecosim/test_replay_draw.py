@@ -61,7 +61,8 @@ def test_bot_moves_with_the_records(rec: RunRecords) -> None:
 
 
 def test_strike_flashes_at_its_time_and_not_long_after(rec: RunRecords) -> None:
-    """A strike at t is drawn at its position in frames at t and shortly after, not before or later."""
+    """A strike at t is drawn at its position in frames at t and shortly after, not before or
+    later."""
     ts, x, y = fx.STRIKE
     v = Viewport(rec.world.width, rec.world.height)
     c, r = (int(q) for q in v.px(x, y))
@@ -104,7 +105,8 @@ def test_towers_coloured_by_inspection(rec: RunRecords) -> None:
 
 
 def test_lone_and_dormant_bots_are_distinguishable(rec: RunRecords) -> None:
-    """A lone bot is a hollow grey symbol, a shut-down bot a dark cross; neither in a swarm colour."""
+    """A lone bot is a hollow grey symbol, a shut-down bot a dark cross; neither in a swarm
+    colour."""
     v = Viewport(rec.world.width, rec.world.height)
     img = draw_frame(rec, 10.0)
     c, r = (int(q) for q in v.px(300.0, 200.0))

@@ -100,7 +100,8 @@ def test_file_metadata_names_scenario_seed_method_params(tmp_path: Path) -> None
     """Each ethogram carries scenario, seed, method, params and episode in its metadata."""
     result = _run(tmp_path).execute()
     md = pq.read_schema(result.run_dir / "ethograms" / "episode-000002.parquet").metadata
-    got = {k: json.loads(md[k.encode()]) for k in ("scenario", "seed", "method", "params", "episode")}
+    got = {k: json.loads(md[k.encode()])
+           for k in ("scenario", "seed", "method", "params", "episode")}
     assert got == {"scenario": "unit", "seed": 5, "method": "irc", "params": {}, "episode": 2}
 
 
@@ -131,7 +132,8 @@ def test_sigint_stops_cleanly_and_drops_the_episode_in_progress(tmp_path: Path) 
     result = _run(tmp_path, signal_at=4.5).execute()
     man = json.loads((result.run_dir / "manifest.json").read_text())
     files = sorted((result.run_dir / "ethograms").glob("*"))
-    assert (result.status, man["status"], man["reason"]) == ("interrupted",) * 2 + ("stopped by SIGINT",)
+    assert (result.status, man["status"], man["reason"]) == (
+        "interrupted", "interrupted", "stopped by SIGINT")
     assert [f.name for f in files] == ["episode-000000.parquet", "episode-000001.parquet"]
     assert pq.read_table(result.run_dir / "trajectories.parquet").num_rows == 2
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
@@ -176,7 +178,8 @@ def test_summary_counts_in_result(tmp_path: Path) -> None:
 
 
 def test_inline_writer_writes_the_same_files(tmp_path: Path) -> None:
-    """A run with the in-process writer (as sweeps use) leaves the same ethograms as one with the writer process."""
+    """A run with the in-process writer (as sweeps use) leaves the same ethograms as one with
+    the writer process."""
     import pandas as pd
 
     from ecosim.scenario import load, override

@@ -38,10 +38,43 @@ def test_shipped_scenarios_load(path: Path) -> None:
     assert load(path).name == path.stem
 
 
-def test_unknown_key_suggests_the_close_one() -> None:
-    """A misspelt key is refused at its line with a 'did you mean'."""
-    (p,) = _problems("bots:\n  cuont: 3\n")
-    assert p == "s.yaml:2:3: bots.cuont: unknown key (got 'cuont'); did you mean 'count'?"
+@pytest.mark.parametrize(("text", "expected"), [
+    # a misspelt key, at its line, with a 'did you mean'
+    pytest.param("bots:\n  cuont: 3\n",
+                 "s.yaml:2:3: bots.cuont: unknown key (got 'cuont'); did you mean 'count'?",
+                 id="unknown-key-close"),
+    # a key given twice in one mapping, pointing at the first
+    pytest.param("seed: 1\nname: a\nseed: 2\n",
+                 "s.yaml:3:1: seed: duplicate key (first given at line 1, column 1)",
+                 id="duplicate-key"),
+    # a string where a number belongs: the key, the type expected and the value
+    pytest.param("duration: long\n",
+                 "s.yaml:1:11: duration: expected a valid number (got 'long')", id="wrong-type"),
+    # a value outside its range: the bound and the value
+    pytest.param("lightning:\n  kill_chance: 1.5\n",
+                 "s.yaml:2:16: lightning.kill_chance: expected a number <= 1 (got 1.5)",
+                 id="out-of-range"),
+    # max swarm size < min, on max_size's line
+    pytest.param("bots:\n  swarm:\n    min_size: 5\n    max_size: 3\n",
+                 "s.yaml:4:15: bots.swarm.max_size: expected at least min_size (5) (got 3)",
+                 id="swarm-max-below-min"),
+    # a tower outside the world, at that tower, with its coordinates
+    pytest.param("world:\n  width: 100\n  lines:\n    - towers:\n        - {x: 10, y: 10}\n"
+                 "        - {x: 500, y: 10}\n",
+                 "s.yaml:6:11: world.lines[0].towers[1]: expected a tower inside the world "
+                 "[0, 100] x [0, 1000] (got (500, 10))", id="tower-outside-world"),
+    # a decision step longer than the shortest episode
+    pytest.param("decision_step: 3\n",
+                 "s.yaml:1:16: decision_step: expected at most episode.min (2 s) (got 3)",
+                 id="decision-step-too-long"),
+    # a list at the top
+    pytest.param("- 1\n- 2\n", "s.yaml:1:1: expected a mapping of keys at the top (got a list)",
+                 id="top-level-not-a-mapping"),
+])
+def test_one_problem_is_reported_at_its_position(text: str, expected: str) -> None:
+    """A file with one mistake gives exactly one problem: file:line:col, key, expected, got."""
+    (p,) = _problems(text)
+    assert p == expected
 
 
 def test_unknown_key_without_a_close_one_lists_the_known() -> None:
@@ -51,61 +84,16 @@ def test_unknown_key_without_a_close_one_lists_the_known() -> None:
     assert "gust_rate" in p
 
 
-def test_duplicate_key_names_both_places() -> None:
-    """A key given twice in one mapping is refused, pointing at the first."""
-    (p,) = _problems("seed: 1\nname: a\nseed: 2\n")
-    assert p == "s.yaml:3:1: seed: duplicate key (first given at line 1, column 1)"
-
-
-def test_wrong_type_says_what_came() -> None:
-    """A string where a number belongs names the key, the type expected and the value."""
-    (p,) = _problems("duration: long\n")
-    assert p == "s.yaml:1:11: duration: expected a valid number (got 'long')"
-
-
 def test_no_coercion_of_strings_or_booleans() -> None:
     """Quoted numbers and booleans are refused for numeric keys (strict types)."""
     probs = _problems("bots:\n  count: '5'\nduration: true\n")
     assert [p.split(": ")[1] for p in probs] == ["bots.count", "duration"]
 
 
-def test_out_of_range_value() -> None:
-    """A value outside its range names the bound and the value."""
-    (p,) = _problems("lightning:\n  kill_chance: 1.5\n")
-    assert p == "s.yaml:2:16: lightning.kill_chance: expected a number <= 1 (got 1.5)"
-
-
-def test_max_swarm_below_min_points_at_max_size() -> None:
-    """max swarm size < min is reported on max_size's line."""
-    (p,) = _problems("bots:\n  swarm:\n    min_size: 5\n    max_size: 3\n")
-    assert p == "s.yaml:4:15: bots.swarm.max_size: expected at least min_size (5) (got 3)"
-
-
-def test_tower_outside_the_world_points_at_the_tower() -> None:
-    """A tower outside the world is reported at that tower with its coordinates."""
-    text = ("world:\n  width: 100\n  lines:\n    - towers:\n        - {x: 10, y: 10}\n"
-            "        - {x: 500, y: 10}\n")
-    (p,) = _problems(text)
-    assert p == ("s.yaml:6:11: world.lines[0].towers[1]: expected a tower inside the world "
-                 "[0, 100] x [0, 1000] (got (500, 10))")
-
-
-def test_decision_step_longer_than_an_episode() -> None:
-    """A decision step longer than the shortest episode is refused."""
-    (p,) = _problems("decision_step: 3\n")
-    assert p == "s.yaml:1:16: decision_step: expected at most episode.min (2 s) (got 3)"
-
-
 def test_yaml_syntax_error_has_a_position() -> None:
     """Broken YAML is reported at the position the parser stopped."""
     (p,) = _problems("bots: [1, 2\nseed: 3\n")
     assert p.startswith("s.yaml:2:5: YAML syntax error: ")
-
-
-def test_top_level_must_be_a_mapping() -> None:
-    """A list at the top is refused."""
-    (p,) = _problems("- 1\n- 2\n")
-    assert p == "s.yaml:1:1: expected a mapping of keys at the top (got a list)"
 
 
 def test_every_problem_is_reported_at_once_in_file_order() -> None:
@@ -130,7 +118,8 @@ def test_bad_controller_parameter_is_caught_by_building_one() -> None:
 def test_safe_loader_refuses_python_tags() -> None:
     """YAML tags that would build Python objects are a syntax problem, never executed."""
     (p,) = _problems("name: !!python/object/apply:os.system ['true']\n")
-    assert p.startswith("s.yaml:1:7: name: YAML tag 'tag:yaml.org,2002:python/object/apply:os.system' is not allowed")
+    assert p.startswith("s.yaml:1:7: name: YAML tag "
+                        "'tag:yaml.org,2002:python/object/apply:os.system' is not allowed")
 
 
 def test_missing_file() -> None:
@@ -155,7 +144,8 @@ def test_load_model_is_generic(tmp_path: Path) -> None:
     """load_model validates any pydantic model with the same positioned messages."""
     f = tmp_path / "t.yaml"
     f.write_text("width: 352\nfsp: 10\n")
-    with pytest.raises(ScenarioError, match=r"t\.yaml:2:1: fsp: unknown key \(got 'fsp'\); did you mean 'fps'\?"):
+    with pytest.raises(ScenarioError,
+                       match=r"t\.yaml:2:1: fsp: unknown key \(got 'fsp'\); did you mean 'fps'\?"):
         load_model(f, _Tracker)
     f.write_text("width: 100\n")
     assert load_model(f, _Tracker).width == 100

@@ -42,16 +42,20 @@ CASES = {
     "not UTF-8": (b"name: \xff\xfe\n", "x.yaml:1:7: not UTF-8 text"),
     "too big": ("#" * (MAX_FILE_BYTES + 10) + "\n", "files are limited to 1 MB"),
     # class 7: non-finite and extreme values
-    "duration inf": ("duration: .inf\n", "x.yaml:1:11: duration: expected a finite number (got inf)"),
+    "duration inf": ("duration: .inf\n",
+                     "x.yaml:1:11: duration: expected a finite number (got inf)"),
     "event rate 1e300": ("storms: {rate: 1e300}\n", "storms.rate: expected a number <= 100 "),
-    "tiny decision step": ("decision_step: 1.0e-300\n", "decision_step: expected a number >= 0.001"),
+    "tiny decision step": ("decision_step: 1.0e-300\n",
+                           "decision_step: expected a number >= 0.001"),
     "episode max inf": ("episode: {max: .inf}\n", "episode.max: expected a finite number"),
     "world width inf": ("world: {width: .inf}\n", "world.width: expected a finite number"),
     "NaN wind": ("wind: {mean: .nan}\n", "wind.mean: expected a finite number (got nan)"),
     "a billion bots": ("bots: {count: 1000000000}\n", "bots.count: expected a number <= 10000000"),
-    "trajectory 1e-9": ("output: {trajectory_interval: 1e-9}\n", "expected 0 (off) or at least 0.01"),
+    "trajectory 1e-9": ("output: {trajectory_interval: 1e-9}\n",
+                        "expected 0 (off) or at least 0.01"),
     # class 9: terminal escapes in a name (YAML's own \e escape)
-    "escape in name": ('name: "red\\e[31mtext"\n', "x.yaml:1:7: name: expected printable characters only"),
+    "escape in name": ('name: "red\\e[31mtext"\n',
+                       "x.yaml:1:7: name: expected printable characters only"),
 }
 
 

@@ -63,41 +63,37 @@ def test_explicit_runs_list() -> None:
     assert [(r.method, r.seed) for r in plan.runs] == [("irc", 0), ("irc", 1), ("mc", 7)]
 
 
-def test_unknown_key_points_at_its_line() -> None:
-    """A misspelt key is refused at its line and column, with a suggestion."""
-    with pytest.raises(ScenarioError, match=r"sw.yaml:4:1: sedes: unknown key .*did you mean 'seeds'"):
-        plan_from_text(PROBLEM.replace("seeds: 3", "sedes: 3"), filename="sw.yaml")
-
-
-def test_unknown_method_points_at_its_key() -> None:
-    """A method learning.make does not know is refused where it is named."""
-    with pytest.raises(ScenarioError, match=r"sw.yaml:10:3: methods.rcrx: expected one of .*irc"):
-        plan_from_text(PROBLEM.replace("rcrc:", "rcrx:"), filename="sw.yaml")
-
-
-def test_axis_not_in_grid_is_refused() -> None:
-    """A method's axis must be a grid axis."""
-    with pytest.raises(ScenarioError, match=r"sw.yaml:10:\d+: methods.rcrc.axes\[0\]: expected a grid axis"):
-        plan_from_text(PROBLEM.replace("axes: [beta]", "axes: [gamma]"), filename="sw.yaml")
-
-
-def test_parameter_a_method_lacks_points_at_the_grid() -> None:
-    """A grid axis a method does not have (alpha for RCRC) is named at the axis."""
-    with pytest.raises(ScenarioError, match=r"sw.yaml:7:10: grid.alpha: .*unknown parameter.*'alpha'"):
-        plan_from_text(PROBLEM.replace("axes: [beta]", "axes: [beta, alpha]"), filename="sw.yaml")
-
-
-def test_out_of_range_parameter_is_refused() -> None:
-    """A parameter value the method refuses is named with its value."""
-    with pytest.raises(ScenarioError, match=r"sw.yaml:\d+:\d+: .*beta.*1.5"):
-        plan_from_text(PROBLEM.replace("[0.1, 0.5, 0.9]", "[0.1, 1.5]"), filename="sw.yaml")
+@pytest.mark.parametrize(("old", "new", "expected"), [
+    # a misspelt key, at its line and column, with a suggestion
+    pytest.param("seeds: 3", "sedes: 3", r"sw.yaml:4:1: sedes: unknown key .*did you mean 'seeds'",
+                 id="unknown-key"),
+    # a method learning.make does not know, where it is named
+    pytest.param("rcrc:", "rcrx:", r"sw.yaml:10:3: methods.rcrx: expected one of .*irc",
+                 id="unknown-method"),
+    # a method's axis must be a grid axis
+    pytest.param("axes: [beta]", "axes: [gamma]",
+                 r"sw.yaml:10:\d+: methods.rcrc.axes\[0\]: expected a grid axis",
+                 id="axis-not-in-grid"),
+    # a grid axis a method does not have (alpha for RCRC), named at the axis
+    pytest.param("axes: [beta]", "axes: [beta, alpha]",
+                 r"sw.yaml:7:10: grid.alpha: .*unknown parameter.*'alpha'",
+                 id="parameter-the-method-lacks"),
+    # a parameter value the method refuses, named with its value
+    pytest.param("[0.1, 0.5, 0.9]", "[0.1, 1.5]", r"sw.yaml:\d+:\d+: .*beta.*1.5",
+                 id="out-of-range-parameter"),
+])
+def test_a_problem_is_refused_where_it_was_written(old: str, new: str, expected: str) -> None:
+    """Each problem of a sweep file is refused with the file:line:col of the key at fault."""
+    with pytest.raises(ScenarioError, match=expected):
+        plan_from_text(PROBLEM.replace(old, new), filename="sw.yaml")
 
 
 def test_bad_override_points_at_the_override(tmp_path: Path) -> None:
     """An ecosystem override the scenario schema refuses is located in the sweep file."""
     f = tmp_path / "sw.yaml"
     f.write_text("name: t\nseeds: 1\noverrides:\n  bots: {count: -3}\nmethods: {irc: {}}\n")
-    with pytest.raises(ScenarioError, match=r"sw.yaml:4:\d+: overrides.bots.count: expected .*>= 0.*-3"):
+    with pytest.raises(ScenarioError,
+                       match=r"sw.yaml:4:\d+: overrides.bots.count: expected .*>= 0.*-3"):
         load_plan(f)
 
 
@@ -105,7 +101,8 @@ def test_missing_base_scenario_is_refused(tmp_path: Path) -> None:
     """The base scenario must exist, relative to the sweep file."""
     f = tmp_path / "sw.yaml"
     f.write_text("name: t\nscenario: nope.yaml\nmethods: {irc: {}}\n")
-    with pytest.raises(ScenarioError, match=r"sw.yaml:2:11: scenario: expected an existing scenario file"):
+    with pytest.raises(ScenarioError,
+                       match=r"sw.yaml:2:11: scenario: expected an existing scenario file"):
         load_plan(f)
 
 
@@ -138,7 +135,8 @@ def test_cli_refuses_a_bad_sweep_file_without_running(tmp_path: Path) -> None:
 
     f = tmp_path / "sw.yaml"
     f.write_text("name: t\nkind: problem\nseeds: 0\nmethods: {irc: {}}\n")
-    res = subprocess.run([sys.executable, "-m", "ecosim", "sweep", str(f), "--out", str(tmp_path / "o")],
+    res = subprocess.run([sys.executable, "-m", "ecosim", "sweep", str(f),
+                          "--out", str(tmp_path / "o")],
                          capture_output=True, text=True, check=False, timeout=60)
     assert res.returncode == 2
     assert f"{f}:3:8: seeds: a seed count must be at least 1 (got 0)" in res.stderr

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from procs import signal_when, wait_for
 
 import analysis
 from ecosim.sweep import (
@@ -67,11 +68,16 @@ def _ecosim(*args: str, **kw) -> subprocess.CompletedProcess:
                           text=True, check=False, timeout=120, **kw)
 
 
+def _sweep(cluster, text: str, out: Path):
+    """Plan the sweep ``text`` and run it on the module's cluster into ``out``."""
+    return run_sweep(plan_from_text(text), out, scheduler=cluster.scheduler_address,
+                     progress=False)
+
+
 def test_small_ecosystem_sweep_end_to_end(cluster, tmp_path: Path) -> None:
     """2 methods x 2 seeds of the ecosystem: four complete run directories and a manifest."""
-    plan = plan_from_text(f"name: small\nscenario: {SCENARIO}\nduration: 6\nseeds: 2\n"
-                          "grid: {beta: [0.5]}\nmethods: {irc: {}, rcrc: {}}\n")
-    res = run_sweep(plan, tmp_path / "out", scheduler=cluster.scheduler_address, progress=False)
+    res = _sweep(cluster, f"name: small\nscenario: {SCENARIO}\nduration: 6\nseeds: 2\n"
+                          "grid: {beta: [0.5]}\nmethods: {irc: {}, rcrc: {}}\n", tmp_path / "out")
     assert (res.total, res.complete, res.failed, res.skipped) == (4, 4, 0, 0)
     sweep = read_sweep_manifest(tmp_path / "out")
     assert sweep["status"] == "complete" and sweep["counts"] == {"complete": 4}
@@ -87,17 +93,17 @@ def test_small_ecosystem_sweep_end_to_end(cluster, tmp_path: Path) -> None:
 
 def test_rerun_skips_complete_runs_and_redoes_changed_ones(cluster, tmp_path: Path) -> None:
     """A second run skips every complete run; a changed configuration is run again."""
-    text = "name: p\nkind: problem\noverrides: {problem: bandit, episodes: 3}\nseeds: 2\nmethods: {irc: {}}\n"
+    text = ("name: p\nkind: problem\noverrides: {problem: bandit, episodes: 3}\nseeds: 2\n"
+            "methods: {irc: {}}\n")
     out = tmp_path / "out"
-    run_sweep(plan_from_text(text), out, scheduler=cluster.scheduler_address, progress=False)
+    _sweep(cluster, text, out)
     started = {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
                for e in read_sweep_manifest(out)["runs"]}
-    again = run_sweep(plan_from_text(text), out, scheduler=cluster.scheduler_address, progress=False)
+    again = _sweep(cluster, text, out)
     assert (again.skipped, again.complete) == (2, 2)
     assert {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
             for e in read_sweep_manifest(out)["runs"]} == started
-    changed = run_sweep(plan_from_text(text.replace("episodes: 3", "episodes: 4")), out,
-                        scheduler=cluster.scheduler_address, progress=False)
+    changed = _sweep(cluster, text.replace("episodes: 3", "episodes: 4"), out)
     assert (changed.skipped, changed.complete) == (0, 2)
 
 
@@ -105,58 +111,71 @@ def test_failing_run_is_recorded_and_others_go_on(cluster, tmp_path: Path) -> No
     """A run that raises is failed with its traceback; the others complete; a re-run redoes it."""
     text = "name: f\nkind: flaky\noverrides: {fail_seeds: [1]}\nseeds: 3\nmethods: {random: {}}\n"
     out = tmp_path / "out"
-    res = run_sweep(plan_from_text(text), out, scheduler=cluster.scheduler_address, progress=False)
+    res = _sweep(cluster, text, out)
     assert (res.complete, res.failed) == (2, 1)
     bad = next(e for e in read_sweep_manifest(out)["runs"] if e["seed"] == 1)
     assert bad["status"] == "failed" and bad["reason"] == "RuntimeError: boom on seed 1"
     manifest = read_manifest(out / bad["run_dir"])
     assert manifest["status"] == "failed"
-    assert "raise RuntimeError" in manifest["traceback"] and "boom on seed 1" in manifest["traceback"]
-    fixed = run_sweep(plan_from_text(text.replace("[1]", "[]")), out,
-                      scheduler=cluster.scheduler_address, progress=False)
+    assert "raise RuntimeError" in manifest["traceback"]
+    assert "boom on seed 1" in manifest["traceback"]
+    fixed = _sweep(cluster, text.replace("[1]", "[]"), out)
     assert (fixed.skipped, fixed.complete, fixed.failed) == (2, 3, 0)  # only the failed one redone
 
 
 def test_a_dead_worker_is_replaced_and_its_run_retried(cluster, tmp_path: Path) -> None:
     """A worker process that dies mid-run is restarted and the run completes on a retry."""
     marker = tmp_path / "died-once"
-    text = f"name: d\nkind: flaky\noverrides: {{die_marker: '{marker}'}}\nseeds: 1\nmethods: {{random: {{}}}}\n"
-    res = run_sweep(plan_from_text(text), tmp_path / "out", scheduler=cluster.scheduler_address,
-                    progress=False)
+    text = (f"name: d\nkind: flaky\noverrides: {{die_marker: '{marker}'}}\nseeds: 1\n"
+            "methods: {random: {}}\n")
+    res = _sweep(cluster, text, tmp_path / "out")
     assert marker.exists(), "the first attempt should have killed its worker"
     entry = read_sweep_manifest(tmp_path / "out")["runs"][0]
     assert res.complete == 1 and entry["status"] == "complete"
     assert entry["worker"].split(":")[1] != marker.read_text()  # done by another process
 
 
-def _wait_for(pred, timeout: float = 60.0) -> None:
-    t0 = time.monotonic()
-    while not pred():
-        if time.monotonic() - t0 > timeout:
-            raise TimeoutError("condition not reached")
-        time.sleep(0.1)
+def _cli_driver() -> tuple[list[str], dict[str, str]]:
+    """The `ecosim` command run by a one-line driver that first imports this module.
+
+    The flaky kind lives in this test module; a sitecustomize-free way to register it in
+    the subprocess is to import this module before the CLI starts.
+    """
+    here = Path(__file__).parent  # this module, and the tests' helpers (procs) above it
+    path = os.pathsep.join([str(here), str(here.parent), os.environ.get("PYTHONPATH", "")])
+    driver = [sys.executable, "-c",
+              f"import sys, {__name__}; from ecosim.cli import main; sys.exit(main(sys.argv[1:]))"]
+    return driver, {**os.environ, "PYTHONPATH": path}
+
+
+def _start_flaky_sweep(tmp_path: Path, name: str, **popen) -> tuple[Path, Path, subprocess.Popen]:
+    """`ecosim sweep` of six half-second flaky runs on one worker: (sweep file, out, process)."""
+    sw = tmp_path / "sw.yaml"
+    sw.write_text(f"name: {name}\nkind: flaky\noverrides: {{sleep: 0.5}}\nseeds: 6\n"
+                  "methods: {random: {}}\n")
+    out = tmp_path / "out"
+    driver, env = _cli_driver()
+    proc = subprocess.Popen([*driver, "sweep", str(sw), "--out", str(out), "--workers", "1"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **popen)
+    return sw, out, proc
+
+
+def _completed(out: Path, n: int):
+    """A condition for ``wait_for``: the sweep manifest in ``out`` counts n complete runs."""
+    def done() -> bool:
+        try:
+            return read_sweep_manifest(out)["counts"].get("complete", 0) >= n
+        except (OSError, json.JSONDecodeError, KeyError):
+            return False
+    return done
 
 
 def test_killed_sweep_resumes(tmp_path: Path) -> None:
     """`ecosim sweep` killed with SIGKILL mid-way; running it again does only what is left."""
-    sw = tmp_path / "sw.yaml"
-    sw.write_text("name: k\nkind: flaky\noverrides: {sleep: 0.5}\nseeds: 6\nmethods: {random: {}}\n")
-    out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": f"{Path(__file__).parent}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    # The flaky kind lives in this test module; a sitecustomize-free way to register it in
-    # the subprocess is to run the CLI through a one-line driver that imports this module.
-    driver = [sys.executable, "-c",
-              f"import sys, {__name__}; from ecosim.cli import main; sys.exit(main(sys.argv[1:]))"]
-    proc = subprocess.Popen([*driver, "sweep", str(sw), "--out", str(out), "--workers", "1"],
-                            env=env, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    sw, out, proc = _start_flaky_sweep(tmp_path, "k", start_new_session=True)
     try:
-        def two_done() -> bool:
-            try:
-                return read_sweep_manifest(out)["counts"].get("complete", 0) >= 2
-            except (OSError, json.JSONDecodeError, KeyError):
-                return False
-        _wait_for(two_done)
+        wait_for(_completed(out, 2), 60, "two complete runs", every=0.1)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
@@ -165,10 +184,12 @@ def test_killed_sweep_resumes(tmp_path: Path) -> None:
     assert 2 <= len(done) < 6
     started = {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
                for e in first["runs"] if e["run_id"] in done}
+    driver, env = _cli_driver()
     again = subprocess.run([*driver, "sweep", str(sw), "--out", str(out), "--workers", "2"],
                            env=env, capture_output=True, text=True, check=False, timeout=120)
     assert again.returncode == 0, again.stderr
-    assert f"6/6 runs complete ({len(done)} already done, {6 - len(done)} run now, 0 failed)" in again.stdout
+    assert (f"6/6 runs complete ({len(done)} already done, {6 - len(done)} run now, 0 failed)"
+            in again.stdout)
     final = read_sweep_manifest(out)
     assert all(e["status"] == "complete" for e in final["runs"])
     assert {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
@@ -183,8 +204,9 @@ def test_external_scheduler_and_two_worker_processes(tmp_path: Path) -> None:
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               start_new_session=True)]
     try:
-        _wait_for(sched_file.exists, 30)
-        _wait_for(lambda: "address" in sched_file.read_text(), 30)
+        wait_for(sched_file.exists, 30, "the scheduler file", every=0.1)
+        wait_for(lambda: "address" in sched_file.read_text(), 30, "the scheduler's address",
+                 every=0.1)
         for _ in range(2):
             procs.append(subprocess.Popen(
                 ["dask", "worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
@@ -218,27 +240,9 @@ def test_external_scheduler_and_two_worker_processes(tmp_path: Path) -> None:
 
 def test_sigterm_stops_the_sweep_cleanly(tmp_path: Path) -> None:
     """SIGTERM (or Ctrl-C) marks queued runs pending, says how to resume, exits 130."""
-    sw = tmp_path / "sw.yaml"
-    sw.write_text("name: t\nkind: flaky\noverrides: {sleep: 0.5}\nseeds: 6\nmethods: {random: {}}\n")
-    out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": f"{Path(__file__).parent}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    driver = [sys.executable, "-c",
-              f"import sys, {__name__}; from ecosim.cli import main; sys.exit(main(sys.argv[1:]))"]
-    proc = subprocess.Popen([*driver, "sweep", str(sw), "--out", str(out), "--workers", "1"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-    def one_done() -> bool:
-        try:
-            return read_sweep_manifest(out)["counts"].get("complete", 0) >= 1
-        except (OSError, json.JSONDecodeError, KeyError):
-            return False
-    try:
-        _wait_for(one_done)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    _, out, proc = _start_flaky_sweep(tmp_path, "t")
+    _, err = signal_when(proc, signal.SIGTERM, _completed(out, 1), 60, "a complete run",
+                         every=0.1)
     assert proc.returncode == 130
     assert "interrupted; run the same command again to resume" in err and "Traceback" not in err
     sweep = read_sweep_manifest(out)
