@@ -189,35 +189,76 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
     rs_all = open_runs(root)  # refuses a missing or empty folder before anything is written
     out = Path(out) if out is not None else root / "report"
     out.mkdir(parents=True, exist_ok=True)
-    sweep: dict[str, Any] = {}
-    if (root / "sweep.json").is_file():
-        from analysis.load import read_json
-
-        sweep = read_json(root / "sweep.json", "sweep manifest")
+    sweep = _sweep_manifest(root)
     rs = rs_all.where(status="complete")
     table = rs.runs
     reward_range = tuple(sweep.get("reward_range", (0.0, 1.0)))
     df = rs.to_pandas(columns=_COLUMNS)
     metrics = episode_metrics(df, reward_range=reward_range) if len(df) else pd.DataFrame()
-    axes = sweep.get("grid") or None
-    panels = panel_frames(metrics, table, axes) if len(metrics) else []
+    panels = panel_frames(metrics, table, sweep.get("grid") or None) if len(metrics) else []
     kind = str(table["kind"].iloc[0]) if len(table) else "ecosystem"
-    testbed = {"ecosystem": 0, "tracker": 1}.get(kind)
     if len(metrics):
-        labelled = metrics.copy()
-        labelled.insert(3, "label", labelled["run"].astype(str).map(table.set_index("run")["label"]))
-        atomic_write_text(out / "metrics.csv", labelled.to_csv(index=False))
-    lines = [f"# Report: {sweep.get('name', root.name)}", ""]
+        _write_metrics(out / "metrics.csv", metrics, table)
+    n_fail = int((rs_all.runs["status"] != "complete").sum())
+    lines = _header(sweep, root.name, table, metrics, n_fail=n_fail, kind=kind,
+                    fraction=fraction, reward_range=reward_range)
+    ctx = _Figures(out, dpi, fraction, panels, {"ecosystem": 0, "tracker": 1}.get(kind))
+    present = set(table["method"].astype(str)) if len(table) else set()
+    families, baselines = _families(present)
+    rows: list[dict[str, Any]] = []
+    for fam in families:
+        methods = [m for m in fam.methods if m in present]
+        drawn = methods + ([b for b in baselines if b not in methods] if fam.name != "other" else [])
+        for metric, numbers in fam.figures.items():
+            fig_lines, fig_rows = _figure(ctx, fam, metric, numbers, methods, drawn)
+            lines += fig_lines
+            rows += fig_rows
+    comp = pd.DataFrame(rows)
+    if len(comp):
+        atomic_write_text(out / "comparisons.csv", comp.to_csv(index=False))
+        lines += _claims_summary(comp)
+    if RANDOM in present and panels:
+        beat_lines, beat = _versus_random(panels, table, fraction)
+        lines += beat_lines
+        if len(beat):
+            atomic_write_text(out / "versus_random.csv", beat.to_csv(index=False))
+    if len(metrics):
+        lines += _outcomes(metrics, table, fraction)
+    md = out / "report.md"
+    atomic_write_text(md, "\n".join(lines) + "\n")
+    return ReportResult(out, md, ctx.written, comp, metrics)
+
+
+def _sweep_manifest(root: Path) -> dict[str, Any]:
+    """The sweep's ``sweep.json`` (name, description, grid, reward range), or ``{}``."""
+    if not (root / "sweep.json").is_file():
+        return {}
+    from analysis.load import read_json
+
+    return read_json(root / "sweep.json", "sweep manifest")
+
+
+def _write_metrics(path: Path, metrics: pd.DataFrame, table: pd.DataFrame) -> None:
+    """``metrics.csv``: the per-episode metrics with each run's label beside its id."""
+    labelled = metrics.copy()
+    labelled.insert(3, "label", labelled["run"].astype(str).map(table.set_index("run")["label"]))
+    atomic_write_text(path, labelled.to_csv(index=False))
+
+
+def _header(sweep: dict[str, Any], name: str, table: pd.DataFrame, metrics: pd.DataFrame, *,
+            n_fail: int, kind: str, fraction: float, reward_range: tuple) -> list[str]:
+    """The title, the description and the list saying what was compared and how."""
+    lines = [f"# Report: {sweep.get('name', name)}", ""]
     if sweep.get("description"):
         lines += [sweep["description"].strip(), ""]
-    n_fail = int((rs_all.runs["status"] != "complete").sum())
     seeds = sorted(table["seed"].dropna().unique().tolist()) if len(table) else []
+    shown = ", ".join(map(str, seeds[:12])) + (" ..." if len(seeds) > 12 else "")
     per_run = metrics.groupby("run", observed=True)["episode"].max() + 1 if len(metrics) else None
     n_ep = int(per_run.max()) if per_run is not None else 0
     n_short = int((per_run < n_ep).sum()) if per_run is not None else 0
-    lines += [
+    return lines + [
         f"- runs: {len(table)} complete, {n_fail} not complete (excluded); kind: {kind}",
-        f"- seeds per cell: {len(seeds)} ({', '.join(map(str, seeds[:12]))}{' ...' if len(seeds) > 12 else ''})",
+        f"- seeds per cell: {len(seeds)} ({shown})",
         (f"- episodes compared: the last {fraction:.0%} of {n_ep} episodes; {n_short} run(s) "
          "end early (an episode without any decision, e.g. no swarm left or no motion seen, "
          "writes no file), and a run without data in the compared stretch drops out (the "
@@ -238,91 +279,115 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
          "total Q, RMS of Q)."),
         "",
     ]
-    rows: list[dict[str, Any]] = []
-    figures: list[Path] = []
-    present = set(table["method"].astype(str)) if len(table) else set()
+
+
+def _families(present: set[str]) -> tuple[list[Family], list[str]]:
+    """The families with two or more methods in the runs (plus "other"), and the baselines."""
     families = [f for f in FAMILIES if len(present & set(f.methods)) >= 2]
     baselines = [b for b in BASELINES if b in present] if families else []
     others = sorted(present - {m for f in families for m in f.methods} - set(baselines))
     if others:
         families.append(Family("other", tuple(others), {"reward_norm": (0, 0)}, ()))
-    for fam in families:
-        methods = [m for m in fam.methods if m in present]
-        drawn = methods + ([b for b in baselines if b not in methods] if fam.name != "other" else [])
-        for metric, numbers in fam.figures.items():
-            num = None if testbed is None or fam.name == "other" else numbers[testbed]
-            name = f"fig{num}-{metric}.png" if num else f"{fam.name}-{metric}.png"
-            who = ", ".join(m.upper() for m in methods)
-            if num:
-                heading = f"Fig. {num}: {METRICS[metric]} ({who})"
-            elif fam.name == "other":  # methods of no thesis figure (a single run, a user's)
-                heading = f"{who}: {METRICS[metric]}"
-            else:
-                heading = f"{fam.name.upper()} methods: {METRICS[metric]} ({who})"
-            fam_panels = [Panel(p.coords, p.metrics[p.metrics["method"].astype(str).isin(drawn)])
-                          for p in panels]
-            fam_panels = [p for p in fam_panels if len(p.metrics)]
-            if not fam_panels or fam_panels[0].metrics[metric].isna().all():
-                lines += [f"## {heading}", "", f"No {METRICS[metric]} in these runs.", ""]
-                continue
-            order = [lab for m in drawn for p in fam_panels for lab in _labels_of(p, m)]
-            fig = panel_figure(fam_panels, metric, title=heading, labels=list(dict.fromkeys(order)))
-            save(fig, out / name, dpi=dpi)
-            figures.append(out / name)
-            lines += [f"## {heading}", "", f"![{heading}]({name})", ""]
-            claims = fam.claims if metric == "reward_norm" else ()
-            pairs = [(c.a, c.b, c) for c in claims] or [
-                (methods[i], methods[j], None) for i in range(len(methods)) for j in range(i + 1, len(methods))]
-            if metric != "reward_norm":
-                pairs = [(c.a, c.b, None) for c in fam.claims] or pairs
-            lines += ["| panel | comparison | ahead, by how much (95% CI), test | effect size "
-                      "(95% CI) | §14 claim | verdict (adjusted) |",
-                      "|---|---|---|---|---|---|"]
-            entries: list[dict[str, Any]] = []
-            for i, panel in enumerate(fam_panels):
-                letter = chr(ord("a") + i)
-                for a, b, claim in pairs:
-                    for la in _labels_of(panel, a):
-                        for lb in _labels_of(panel, b):
-                            ma = panel.metrics[panel.metrics["label"].astype(str) == la]
-                            mb = panel.metrics[panel.metrics["label"].astype(str) == lb]
-                            c, total = _compare_tail(ma, mb, metric, fraction)
-                            entries.append({"letter": letter, "panel": panel, "la": la, "lb": lb,
-                                            "claim": claim, "c": c, "total": total})
-            _adjust(entries)  # Holm across the figure's panels and claims
-            for e in entries:
-                la, lb, claim, c = e["la"], e["lb"], e["claim"], e["c"]
-                v = verdict(claim.relation, c) if claim else "—"
-                ctext = f"{la} {claim.relation} {lb}" if claim else "(no claim)"
-                lines.append(f"| ({e['letter']}) {e['panel'].title} | {la} − {lb} | "
-                             f"{_ahead(la, lb, c, metric)} | {_effect(c)} | {ctext} | {v} |")
-                rows.append({"figure": num, "metric": metric, "panel": e["letter"],
-                             "coords": json.dumps(e["panel"].coords), "a": la, "b": lb,
-                             "claim": ctext, "verdict": v, "episodes": e["total"],
-                             **c.to_dict()})
-            lines.append("")
-    comp = pd.DataFrame(rows)
-    if len(comp):
-        atomic_write_text(out / "comparisons.csv", comp.to_csv(index=False))
-        judged = comp[comp["verdict"] != "—"]
-        if len(judged):
-            lines += ["## Summary of the §14 claims", "",
-                      "| claim | panels agreeing | not shown | contradicting |", "|---|---|---|---|"]
-            for claim, g in judged.groupby("claim", sort=False):
-                agree = int(g["verdict"].str.startswith("agrees").sum())
-                contra = int((g["verdict"] == "contradicts").sum())
-                lines.append(f"| {claim} | {agree}/{len(g)} | {len(g) - agree - contra}/{len(g)} | {contra}/{len(g)} |")
-            lines.append("")
-    if RANDOM in present and panels:
-        beat_lines, beat = _versus_random(panels, table, fraction)
-        lines += beat_lines
-        if len(beat):
-            atomic_write_text(out / "versus_random.csv", beat.to_csv(index=False))
-    if len(metrics):
-        lines += _outcomes(metrics, table, fraction)
-    md = out / "report.md"
-    atomic_write_text(md, "\n".join(lines) + "\n")
-    return ReportResult(out, md, figures, comp, metrics)
+    return families, baselines
+
+
+@dataclass
+class _Figures:
+    """What every figure section of one report shares, and the figure files written."""
+
+    out: Path
+    dpi: int
+    fraction: float
+    panels: list[Panel]
+    testbed: int | None  # index into Family.figures' (ecosystem, tracker) numbers
+    written: list[Path] = field(default_factory=list)
+
+
+def _title(fam: Family, metric: str, num: int | None, methods: list[str]) -> tuple[str, str]:
+    """(file name, heading) of one figure."""
+    name = f"fig{num}-{metric}.png" if num else f"{fam.name}-{metric}.png"
+    who = ", ".join(m.upper() for m in methods)
+    if num:
+        return name, f"Fig. {num}: {METRICS[metric]} ({who})"
+    if fam.name == "other":  # methods of no thesis figure (a single run, a user's)
+        return name, f"{who}: {METRICS[metric]}"
+    return name, f"{fam.name.upper()} methods: {METRICS[metric]} ({who})"
+
+
+def _pairs(fam: Family, metric: str, methods: list[str]) -> list[tuple[str, str, Claim | None]]:
+    """(a, b, claim) compared in a figure: its claims, else every pair of its methods."""
+    claims = fam.claims if metric == "reward_norm" else ()
+    pairs = [(c.a, c.b, c) for c in claims] or [
+        (methods[i], methods[j], None) for i in range(len(methods))
+        for j in range(i + 1, len(methods))]
+    if metric != "reward_norm":  # described, not judged: the claims' pairs without verdict
+        pairs = [(c.a, c.b, None) for c in fam.claims] or pairs
+    return pairs
+
+
+def _figure(ctx: _Figures, fam: Family, metric: str, numbers: tuple[int, int],
+            methods: list[str], drawn: list[str]) -> tuple[list[str], list[dict[str, Any]]]:
+    """One figure's section: the PNG, its table of comparisons, and the rows behind it."""
+    num = None if ctx.testbed is None or fam.name == "other" else numbers[ctx.testbed]
+    name, heading = _title(fam, metric, num, methods)
+    fam_panels = [Panel(p.coords, p.metrics[p.metrics["method"].astype(str).isin(drawn)])
+                  for p in ctx.panels]
+    fam_panels = [p for p in fam_panels if len(p.metrics)]
+    if not fam_panels or fam_panels[0].metrics[metric].isna().all():
+        return [f"## {heading}", "", f"No {METRICS[metric]} in these runs.", ""], []
+    order = [lab for m in drawn for p in fam_panels for lab in _labels_of(p, m)]
+    fig = panel_figure(fam_panels, metric, title=heading, labels=list(dict.fromkeys(order)))
+    save(fig, ctx.out / name, dpi=ctx.dpi)
+    ctx.written.append(ctx.out / name)
+    lines = [f"## {heading}", "", f"![{heading}]({name})", "",
+             "| panel | comparison | ahead, by how much (95% CI), test | effect size "
+             "(95% CI) | §14 claim | verdict (adjusted) |",
+             "|---|---|---|---|---|---|"]
+    entries = _entries(fam_panels, _pairs(fam, metric, methods), metric, ctx.fraction)
+    _adjust(entries)  # Holm across the figure's panels and claims
+    rows = []
+    for e in entries:
+        la, lb, claim, c = e["la"], e["lb"], e["claim"], e["c"]
+        v = verdict(claim.relation, c) if claim else "—"
+        ctext = f"{la} {claim.relation} {lb}" if claim else "(no claim)"
+        lines.append(f"| ({e['letter']}) {e['panel'].title} | {la} − {lb} | "
+                     f"{_ahead(la, lb, c, metric)} | {_effect(c)} | {ctext} | {v} |")
+        rows.append({"figure": num, "metric": metric, "panel": e["letter"],
+                     "coords": json.dumps(e["panel"].coords), "a": la, "b": lb,
+                     "claim": ctext, "verdict": v, "episodes": e["total"], **c.to_dict()})
+    return lines + [""], rows
+
+
+def _entries(panels: list[Panel], pairs: list[tuple[str, str, Claim | None]], metric: str,
+             fraction: float) -> list[dict[str, Any]]:
+    """Every comparison of a figure: each panel (a), (b), ..., each pair, each label pair."""
+    entries: list[dict[str, Any]] = []
+    for i, panel in enumerate(panels):
+        letter = chr(ord("a") + i)
+        label = panel.metrics["label"].astype(str)
+        for a, b, claim in pairs:
+            for la in _labels_of(panel, a):
+                for lb in _labels_of(panel, b):
+                    c, total = _compare_tail(panel.metrics[label == la],
+                                             panel.metrics[label == lb], metric, fraction)
+                    entries.append({"letter": letter, "panel": panel, "la": la, "lb": lb,
+                                    "claim": claim, "c": c, "total": total})
+    return entries
+
+
+def _claims_summary(comp: pd.DataFrame) -> list[str]:
+    """Per §14 claim: how many panels agree with it, do not show it, contradict it."""
+    judged = comp[comp["verdict"] != "—"]
+    if not len(judged):
+        return []
+    lines = ["## Summary of the §14 claims", "",
+             "| claim | panels agreeing | not shown | contradicting |", "|---|---|---|---|"]
+    for claim, g in judged.groupby("claim", sort=False):
+        n = len(g)
+        agree = int(g["verdict"].str.startswith("agrees").sum())
+        contra = int((g["verdict"] == "contradicts").sum())
+        lines.append(f"| {claim} | {agree}/{n} | {n - agree - contra}/{n} | {contra}/{n} |")
+    return lines + [""]
 
 
 def _cell_name(label: str, runs: pd.Series, table: pd.DataFrame) -> str:
