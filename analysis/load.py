@@ -23,6 +23,12 @@ parameter (``beta``, ``alpha``, ``gamma``, ...; a parameter whose name clashes w
 ethogram column is prefixed ``param_``), then the ethogram columns.  ``episode`` is the
 run's episode number, taken from the file (``episode-NNNNNN``); the controller's own
 counter, when it differs, is kept as ``agent_episode``.
+
+Facts a run declares in its ethogram files' metadata for the analysis (today
+``danger_states``: the testbed's danger states, Table 4 for the ecosystem) travel with the
+result: ``DataFrame.attrs["danger_states"]`` maps each run id to its list (and the Arrow
+table's schema metadata holds the same as JSON); runs whose files do not declare it
+(older runs) are not in the map.
 """
 
 from __future__ import annotations
@@ -53,6 +59,8 @@ SWEEP_MANIFEST = "sweep.json"
 TASK_FILE = "task.json"
 _EPISODE_RE = re.compile(r"episode-(\d+)\.parquet$")  # hidden .tmp files never match
 RUN_COLUMNS = ("run", "kind", "method", "seed")
+#: Ethogram file metadata keys carried per run into the result (``DataFrame.attrs``).
+DECLARED = ("danger_states",)
 
 
 class AnalysisError(EcosimError):
@@ -300,10 +308,15 @@ class RunSet:
 
     def dataset(self) -> tuple[ds.Dataset, list[tuple[int, int, str]]]:
         """The :class:`pyarrow.dataset.Dataset` over the selected files (unified schema)."""
+        dset, files, _ = self._dataset()
+        return dset, files
+
+    def _dataset(self) -> tuple[ds.Dataset, list[tuple[int, int, str]], dict[str, Any]]:
+        """The dataset, its files, and the :data:`DECLARED` keys by run id (first file)."""
         files = self.files()
         paths = [f[2] for f in files]
         if not paths:
-            return ds.dataset([], schema=pa.schema([])), files
+            return ds.dataset([], schema=pa.schema([])), files, {}
         # A run writes one schema for all its episodes (learning.records), so the first,
         # middle and last file of each run stand for it; other files' missing columns
         # read as nulls.
@@ -311,22 +324,40 @@ class RunSet:
         for i, _, p in files:
             sample.setdefault(i, []).append(p)
         picks = sorted({p for ps in sample.values() for p in (ps[0], ps[len(ps) // 2], ps[-1])})
-        schemas = []
+        schemas = {}
         for p in picks:
             try:
-                schemas.append(pq.read_schema(p))
+                schemas[p] = pq.read_schema(p)
             except (OSError, pa.ArrowInvalid) as exc:
                 raise AnalysisError(f"{p}: not a readable Parquet file ({exc})") from None
+        declared = self._declared({i: schemas[ps[0]] for i, ps in sample.items()})
         try:
-            schema = pa.unify_schemas(schemas, promote_options="permissive")
+            schema = pa.unify_schemas(list(schemas.values()), promote_options="permissive")
         except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
             raise AnalysisError(f"{self.root}: ethogram files disagree on column types ({exc})") from None
         schema = pa.schema([f for f in schema], metadata=None)
-        return ds.dataset(paths, format="parquet", schema=schema), files
+        return ds.dataset(paths, format="parquet", schema=schema), files, declared
+
+    def _declared(self, first: Mapping[int, pa.Schema]) -> dict[str, Any]:
+        """``{key: {run id: value}}`` of the :data:`DECLARED` keys each run's files carry."""
+        out: dict[str, Any] = {}
+        run_ids = self.runs["run"].astype(str).to_numpy()
+        for i, schema in first.items():
+            md = schema.metadata or {}
+            for key in DECLARED:
+                raw = md.get(key.encode())
+                if raw is None:
+                    continue
+                try:
+                    out.setdefault(key, {})[run_ids[i]] = json.loads(raw)
+                except ValueError:
+                    raise AnalysisError(f"{self.runs['dir'].iloc[i]}: the ethogram metadata "
+                                        f"{key!r} is not JSON (got {raw[:40]!r})") from None
+        return out
 
     def to_arrow(self, columns: list[str] | None = None) -> pa.Table:
         """The selection as one Arrow table (run columns first, then ethogram columns)."""
-        dset, files = self.dataset()
+        dset, files, declared = self._dataset()
         if not files:
             return pa.table({c: pa.array([], pa.string()) for c in ("run", "episode")})
         by_path = {p: (i, e) for i, e, p in files}
@@ -374,11 +405,23 @@ class RunSet:
             else:
                 col = pa.array(list(meta[c].to_numpy(object)), from_pandas=True).take(take)
             table = table.add_column(pos, c, col)
+        if declared:
+            table = table.replace_schema_metadata(
+                {k.encode(): json.dumps(v).encode() for k, v in declared.items()})
         return table
 
     def to_pandas(self, columns: list[str] | None = None) -> pd.DataFrame:
-        """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical)."""
-        return self.to_arrow(columns).to_pandas()
+        """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical).
+
+        ``attrs`` holds what the runs' files declare (:data:`DECLARED`), by run id.
+        """
+        table = self.to_arrow(columns)
+        df = table.to_pandas()
+        md = table.schema.metadata or {}
+        for key in DECLARED:
+            if key.encode() in md:
+                df.attrs[key] = json.loads(md[key.encode()])
+        return df
 
 
 def runs(path: str | Path) -> RunSet:

@@ -43,7 +43,7 @@ Example::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -58,6 +58,9 @@ __all__ = [
 ]
 
 #: Table 4: the states whose description says "Danger" (adversary, lightning, high winds).
+#: Only the default for runs whose ethogram files do not declare their ``danger_states``
+#: (written before the run recorded them): a run's own declaration, which ``ecosim run``
+#: takes from Table 4 in ``ecosim.world.tables``, comes first (see :func:`episode_metrics`).
 DANGER_STATES: frozenset[int] = frozenset({4, 5, 6, 7, 8, 9, 14, 15, 16})
 #: Table 5: action 09 is "Inspect Tower"; it earns a reward only when effective (Table 6).
 INSPECT_ACTION: int = 9
@@ -95,14 +98,38 @@ def _is_danger(s: pd.Series, danger_states: Sequence[Any]) -> np.ndarray:
     if pd.api.types.is_numeric_dtype(s):
         return s.isin(list(danger_states)).to_numpy()
     text = s.astype(str).str.lower()
-    return (text.str.contains("danger") | s.astype(str).isin([str(x) for x in danger_states])).to_numpy()
+    named = s.astype(str).isin([str(x) for x in danger_states])
+    return (text.str.contains("danger") | named).to_numpy()
+
+
+#: What :func:`episode_metrics` accepts as ``danger_states``.
+DangerStates = Sequence[Any] | Mapping[str, Sequence[Any]] | None
+
+
+def _in_danger(df: pd.DataFrame, run_code: np.ndarray, run_ids: Sequence[Any],
+               danger_states: DangerStates) -> np.ndarray:
+    """Rows whose state is one of their run's danger states (see :func:`episode_metrics`)."""
+    if danger_states is None:
+        danger_states = df.attrs.get("danger_states", {})
+    if not isinstance(danger_states, Mapping):
+        return _is_danger(df["s"], danger_states)
+    runs: dict[frozenset, list[int]] = {}  # danger states -> the run codes declaring them
+    for code, run in enumerate(run_ids):
+        runs.setdefault(frozenset(danger_states.get(str(run), DANGER_STATES)), []).append(code)
+    if len(runs) == 1:
+        return _is_danger(df["s"], sorted(next(iter(runs)), key=str))
+    out = np.zeros(len(df), bool)
+    for states, codes in runs.items():
+        rows = np.isin(run_code, codes)
+        out[rows] = _is_danger(df["s"][rows], sorted(states, key=str))
+    return out
 
 
 def episode_metrics(
     df: pd.DataFrame,
     *,
     reward_range: tuple[float, float] | None = None,
-    danger_states: Sequence[Any] = tuple(DANGER_STATES),
+    danger_states: DangerStates = None,
 ) -> pd.DataFrame:
     """One row per (run, episode) with the §14 metrics and the ecosystem outcomes.
 
@@ -110,7 +137,10 @@ def episode_metrics(
         df: rows as returned by :func:`analysis.load` (run columns, ``episode``, ethogram).
         reward_range: ``(r_lo, r_hi)`` of the reward function; default ``(0, 1)``
             (Table 6, Eq. 21).
-        danger_states: states counted as "in danger" (default Table 4's danger states).
+        danger_states: states counted as "in danger": one list for every run, or a map
+            from run id to its list.  Default: what each run's ethogram files declare
+            (``df.attrs["danger_states"]``, filled by :func:`analysis.load`), and
+            :data:`DANGER_STATES` (Table 4) for a run that declares none.
 
     Returns:
         Columns: the run columns, ``episode``, ``steps``, ``agents``, ``reward_mean``,
@@ -130,8 +160,9 @@ def episode_metrics(
         return pd.DataFrame(columns=keys + ["steps", "reward_norm", "q_norm", "q_rms"])
     lo, scale = _reward_scale(reward_range)
     # Group on integer codes: far faster than on categorical/object keys.
-    run_code = pd.factorize(df["run"])[0] if "run" in df else np.zeros(len(df), np.int64)
-    work, steps = _steps(df, run_code, danger_states)
+    run_code, run_ids = (pd.factorize(df["run"]) if "run" in df
+                         else (np.zeros(len(df), np.int64), [None]))
+    work, steps = _steps(df, run_code, run_ids, danger_states)
     out = _episodes(steps, lo, scale)
     out = _with_q_at_end(out, df, work, run_code, scale).reset_index()
     out = _with_run_columns(out, df, run_code, run_cols)
@@ -154,7 +185,7 @@ def _reward_scale(reward_range: tuple[float, float] | None) -> tuple[float, floa
 
 
 def _steps(
-    df: pd.DataFrame, run_code: np.ndarray, danger_states: Sequence[Any]
+    df: pd.DataFrame, run_code: np.ndarray, run_ids: Sequence[Any], danger_states: DangerStates
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The rows as integer-keyed columns, and one row per decision step (summed reward)."""
     work = pd.DataFrame({
@@ -172,7 +203,7 @@ def _steps(
         work["inspect"] = _is_inspect(df["a"]) & (work["r"].to_numpy() > 0)
         extra["inspections"] = ("inspect", "sum")
     if "s" in df and eco:
-        work["danger"] = _is_danger(df["s"], danger_states)
+        work["danger"] = _in_danger(df, run_code, run_ids, danger_states)
         extra["danger"] = ("danger", "max")
     for c in ("size", "charge"):
         if c in df:

@@ -58,7 +58,8 @@ def pandas_loop(run_dir: Path) -> pd.DataFrame:
     files = sorted((run_dir / "ethograms").glob("episode-*.parquet"))
     parts = []
     for f in files:
-        part = pd.read_parquet(f)
+        # the files' own run columns (schema 2) give way to the manifest's, as in analysis.load
+        part = pd.read_parquet(f).drop(columns=["run", "method", "seed"], errors="ignore")
         part["episode"] = int(f.stem.split("-")[1])
         parts.append(part)
     df = pd.concat(parts, ignore_index=True)

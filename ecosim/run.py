@@ -42,6 +42,7 @@ import pyarrow as pa
 
 from ecosim.run_writer import make_writer
 from ecosim.scenario import Scenario
+from ecosim.world.tables import DANGER_STATES
 from learning.ethogram import Ethogram
 from learning.records import ETHOGRAM_DIR, Manifest, episodes_on_disk, new_run_dir
 
@@ -253,6 +254,7 @@ class Run:
             "method": sc.controller.method,
             "params": sc.controller.params,
             "decide_by_reward": sc.controller.decide_by_reward,
+            "danger_states": sorted(DANGER_STATES),  # Table 4, for analysis (no ecosim import)
         }
 
     # -- callbacks -------------------------------------------------------------------

@@ -10,6 +10,8 @@ from analysis_fixtures import write_run
 
 import analysis
 
+ROOT = Path(__file__).resolve().parents[2]
+
 # agent, t, s, A(s), chosen, q per action, reward, extra
 EPISODE = [
     (0, 0.0, 4, [9, 1], 0, [0.2, 0.4], 1.0, {"size": 3, "charge": 0.5}),   # danger, inspects
@@ -60,6 +62,44 @@ def test_ecosystem_outcomes(run: Path) -> None:
     assert row.danger_steps == 2 and row.danger_fraction == pytest.approx(0.5)
     assert row.size_mean == pytest.approx((3 + 3 + 3 + 2) / 4)
     assert row.charge_mean == pytest.approx((0.5 + 0.7 + 0.3 + 0.4) / 4)
+
+
+def test_danger_states_are_read_from_each_runs_files(tmp_path: Path) -> None:
+    """A run whose files declare other danger states gets other danger counts; a run whose
+    files declare none (written before the key) gets Table 4's."""
+    write_run(tmp_path / "old", [EPISODE])  # states 4, 10, 4, 17: two in Table 4's danger
+    write_run(tmp_path / "declared", [EPISODE], danger_states=[10])
+    df = analysis.load(tmp_path)
+    assert df.attrs["danger_states"] == {"declared": [10]}
+    m = analysis.episode_metrics(df).set_index("run")
+    assert m.loc["old", "danger_steps"] == 2 and m.loc["old", "danger_fraction"] == 0.5
+    assert m.loc["declared", "danger_steps"] == 1
+    assert m.loc["declared", "danger_fraction"] == 0.25
+    # one run on its own, a filtered frame, and a caller's own list over every run
+    one = analysis.episode_metrics(analysis.load(tmp_path / "declared")).iloc[0]
+    assert one.danger_steps == 1
+    assert analysis.episode_metrics(df[df.run == "declared"]).iloc[0].danger_steps == 1
+    both = analysis.episode_metrics(df, danger_states=[17]).set_index("run")
+    assert both["danger_steps"].to_dict() == {"declared": 1, "old": 1}
+    by_run = analysis.episode_metrics(df, danger_states={"old": [10, 17]}).set_index("run")
+    assert by_run["danger_steps"].to_dict() == {"declared": 2, "old": 2}
+
+
+def test_a_real_run_declares_table_4(tmp_path: Path) -> None:
+    """`ecosim run` writes Table 4's danger states into every ethogram file; analysis reads
+    them and counts the steps in those states."""
+    from ecosim.run import Run
+    from ecosim.scenario import load, override
+    from ecosim.world.tables import DANGER_STATES
+
+    sc = override(load(ROOT / "scenarios" / "storm.yaml"), duration=8.0)
+    result = Run(sc, out=tmp_path, writer="inline").execute()
+    df = analysis.load(result.run_dir)
+    assert df.attrs["danger_states"] == {result.run_dir.name: sorted(DANGER_STATES)}
+    steps = df.groupby(["episode", "agent", "t"], observed=True)["s"].first().reset_index()
+    want = steps.assign(danger=steps["s"].isin(DANGER_STATES)).groupby("episode")["danger"].sum()
+    m = analysis.episode_metrics(df).set_index("episode")
+    assert m["danger_steps"].to_dict() == want.to_dict()
 
 
 def test_decision_rule_does_not_change_the_reward(tmp_path: Path) -> None:
