@@ -16,6 +16,7 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
 from procs import read_pty
+from world_records import check_trajectory
 
 import learning
 from ecosim.cli.run import prepare
@@ -50,7 +51,7 @@ def test_every_shipped_scenario_runs(path: Path, tmp_path: Path) -> None:
     assert "files" in proc.stdout and str(run_dir) in proc.stdout
     assert "simulating" not in proc.stderr  # no progress bar when stderr is not a terminal
     assert ds.dataset(run_dir / "ethograms", format="parquet").to_table().num_rows == man["counts"]["rows"]
-    assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
+    check_trajectory(run_dir, override(load(path), duration=4.0))  # every bot, every sample
     if load(path).vision is not None:  # the tracker ran beside the world, in its own folder
         assert man["companions"] == {"tracker": "complete"}
         assert json.loads((run_dir / "tracker" / "manifest.json").read_text())["status"] == "complete"
@@ -112,7 +113,7 @@ def test_sigint_leaves_readable_files_and_an_interrupted_manifest(tmp_path: Path
     files = sorted((run_dir / "ethograms").iterdir())
     assert [f.name for f in files] == [f"episode-{i:06d}.parquet" for i in range(len(files))]
     assert sum(pq.read_table(f).num_rows for f in files) == man["counts"]["rows"]
-    assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
+    check_trajectory(run_dir, load(ROOT / "scenarios" / "storm.yaml"), complete=False)
     events = pq.read_table(run_dir / "events.parquet").to_pandas()
     assert (events["kind"] == "episode_end").sum() >= len(files)
     assert (run_dir / "summary.png").stat().st_size > 0  # drawn from what was written

@@ -29,7 +29,9 @@ from procs import (
     wait_gone,
     wait_group_gone,
 )
+from world_records import check_trajectory
 
+from ecosim.scenario import load
 from learning.records import run_state
 
 STORM = str(ROOT / "scenarios" / "storm.yaml")
@@ -74,7 +76,7 @@ def test_sigterm_to_the_process_group_ends_like_a_sigterm_to_the_runner(tmp_path
     man = _strict((run_dir / "manifest.json").read_text())
     assert (man["status"], man["reason"]) == ("interrupted", "stopped by SIGTERM")
     _check_files(run_dir, man)
-    assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
+    check_trajectory(run_dir, load(STORM), complete=False)  # every bot, every sample so far
     assert out.startswith("run interrupted: storm")
 
 
@@ -93,7 +95,7 @@ def test_sigkill_of_the_runner_leaves_no_writer_and_a_truthful_manifest(tmp_path
     man = _strict((run_dir / "manifest.json").read_text())
     assert man["status"] == "interrupted" and f"pid {proc.pid}" in man["reason"]
     _check_files(run_dir, man)
-    assert pq.read_table(run_dir / "trajectories.parquet").num_rows > 0
+    assert check_trajectory(run_dir, load(STORM), complete=False) >= 30  # the first chunk
 
 
 @pytest.mark.slow

@@ -14,6 +14,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from ecosim.world.tables import ACTION_SETS
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "greedy_controller.py"
 BIN = Path(sys.executable).parent
@@ -55,7 +57,16 @@ def test_scenario_method_module_class_runs(project: Path, tmp_path: Path) -> Non
     assert manifest["method"] == "mypolicies:Greedy" and manifest["params"] == {"epsilon": 0.2}
     files = sorted((run_dir / "ethograms").glob("*.parquet"))
     table = pq.read_table(files[-1])
-    assert table.num_rows > 0
+    steps = table.to_pandas().groupby(["agent", "t"]).agg(s=("s", "first"), a=("a", sorted),
+                                                          d=("d", "sum"))
+    events = pq.read_table(run_dir / "events.parquet").to_pandas()
+    ended = events[(events["kind"] == "episode_end")
+                   & (events["episode"] == int(files[-1].stem.split("-")[1]))]
+    # the world's count of the episode's decision steps; each offers Table 7's A(s), one
+    # row per action, one of them chosen
+    assert ended["steps"].tolist() == [len(steps)]
+    assert steps["a"].tolist() == [sorted(ACTION_SETS[s]) for s in steps["s"]]
+    assert table.num_rows == sum(len(ACTION_SETS[s]) for s in steps["s"]) and (steps.d == 1).all()
     assert set(table.column("method").to_pylist()) == {"mypolicies:Greedy"}
 
 

@@ -122,14 +122,20 @@ def test_trajectory_table():
 
 def test_stats():
     """Stats count swarms, losses by cause, inspections, decisions and danger time."""
-    sim, recs = collect(busy(duration=30.0))
+    # 2 s episodes tile the 30 s: every decision taken is in a delivered ethogram
+    sim, recs = collect(busy(duration=30.0, episode={"min": 2.0, "max": 2.0, "step": 0.2}))
     st = sim.stats
     assert st["swarms_formed"] > 0 and st["decisions"] > 0
     assert st["episodes"] == len(recs)
     assert (
         isinstance(st["bots_lost"], dict) and st["bots_alive"] + sum(st["bots_lost"].values()) == 40
     )
-    assert st["time_in_danger"] >= 0.0
+    from ecosim.world.tables import DANGER_STATES
+
+    steps = frame(recs).groupby(["agent", "t"])["s"].first()  # one row per decision step
+    in_danger = int(steps.isin(DANGER_STATES).sum())  # Table 4's danger states
+    assert st["decisions"] == len(steps) and in_danger > 0  # storms and foxes: not 0 == 0
+    assert st["time_in_danger"] == pytest.approx(in_danger * sim.scenario.decision_step)
 
 
 def test_unknown_method_is_refused_before_running():
@@ -189,8 +195,13 @@ def test_shipped_storm_scenario_runs():
     from ecosim.scenario import load
 
     sc = load(ROOT / "scenarios" / "storm.yaml")
-    _, recs = collect(sc, until=10.0)
-    assert len(recs) >= 2
+    sim, recs = collect(sc, until=10.0)
+    n = len(recs)
+    sim.run(until=10.0 + sc.episode.max, on_episode=recs.append)  # the next episode ends
+    # run(until=10) delivered exactly the episodes that end by 10 s, tiling time from 0
+    assert [r.index for r in recs] == list(range(len(recs))) and recs[0].start == 0.0
+    assert all(a.end == b.start for a, b in itertools.pairwise(recs))
+    assert recs[n - 1].end <= 10.0 < recs[n].end
 
 
 def test_episode_ending_at_until_is_delivered():

@@ -9,7 +9,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from learning.records import read_manifest
-from vision import ConfigError, spawn_tracker
+from vision import ConfigError, VisionConfig, spawn_tracker
 
 pytestmark = pytest.mark.slow
 
@@ -27,7 +27,11 @@ def test_spawned_tracker_runs_in_real_time_and_reports_lateness(tmp_path: Path) 
     assert m["scheduler"].startswith(("SCHED_FIFO 10", "nice -10 (SCHED_FIFO 10 refused", "default (SCHED_FIFO 10 refused"))
     files = sorted((tmp_path / "ethograms").glob("*.parquet"))
     assert len(files) == m["counts"]["episodes"] >= 1
-    assert pq.read_table(files[0]).num_rows > 0
+    # every decision is a step of |A| rows (the default pan steps) but the last of each
+    # episode, left without its reward when the episode ends (no loss penalty by default)
+    counts = m["counts"]
+    assert sum(pq.read_table(f).num_rows for f in files) == len(VisionConfig().actions_deg) * (
+        counts["decisions"] - counts["episodes"])
 
 
 def test_stop_interrupts_the_tracker_cleanly(tmp_path: Path) -> None:
