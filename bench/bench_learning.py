@@ -8,20 +8,21 @@ Baselines measured in the same run: a straightforward numpy controller (softmax 
 (``to_pandas`` + ``roughsets.discretize`` + ``average_coverage(by_action=True)``) for the
 episode end.  Best and median of several repeats are printed, since the machine is shared.
 
-Run: ``python bench/bench_learning.py [--repeats 5] [--steps 200000] [--episodes 2000] [--clock wall|cpu]``
+Run: ``python bench/bench_learning.py [--repeats 5] [--steps 200000] [--episodes 2000]
+[--clock wall|cpu]``
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
-import time
 
 import numpy as np
 
 import learning
 from learning import roughsets
+
+import clocks  # bench/clocks.py, beside this script
 
 N_STATES, N_ACTIONS = 18, 8
 
@@ -85,7 +86,8 @@ def rate(name: str, n: int) -> float:
 
 
 def _timed_episode_ends(ctl, repeats: int, finish) -> list[float]:
-    """Play ``repeats`` 40-step, 8-action episodes with ``ctl``; time ``finish(ctl)`` at each end."""
+    """Play ``repeats`` 40-step, 8-action episodes with ``ctl``; time ``finish(ctl)`` at
+    each end."""
     rng = np.random.default_rng(3)
     actions = tuple(range(N_ACTIONS))
     out = []
@@ -119,20 +121,16 @@ def pandas_end_episode_times(repeats: int) -> list[float]:
     return _timed_episode_ends(learning.make("irc", seed=2), repeats, _pandas_reference)
 
 
-_clock = time.perf_counter
+_clock = clocks.CLOCKS["wall"]
 
 
 def main() -> None:
     global _clock
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                    help="wall: perf_counter; cpu: this process's CPU time (less sensitive to "
-                         "other processes on a shared machine)")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap = clocks.parser(__doc__)
     ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--episodes", type=int, default=2000, help="episode ends timed per method")
     args = ap.parse_args()
-    _clock = time.perf_counter if args.clock == "wall" else time.process_time
+    _clock = clocks.CLOCKS[args.clock]
     print(f"load average: {os.getloadavg()}; {os.cpu_count()} cores; {args.clock} clock; "
           f"best / median of {args.repeats} repeats\n")
 

@@ -10,16 +10,16 @@ Run: ``python bench/bench_roughsets.py [--rows 1000000] [--repeats 5] [--clock w
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
-import time
 from collections import defaultdict
 
 import numpy as np
 import pandas as pd
 
 from learning import roughsets
+
+import clocks  # bench/clocks.py, beside this script
 
 ATTRS = ["s", "pc", "a", "p", "r"]
 
@@ -75,19 +75,15 @@ def timed(fn, df, repeats):
     return out
 
 
-_clock = time.perf_counter
+_clock = clocks.CLOCKS["wall"]
 
 
 def main() -> None:
     global _clock
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                    help="wall: perf_counter; cpu: this process's CPU time (less sensitive to "
-                         "other processes on a shared machine)")
+    ap = clocks.parser(__doc__)
     ap.add_argument("--rows", type=int, default=1_000_000)
-    ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    _clock = time.perf_counter if args.clock == "wall" else time.process_time
+    _clock = clocks.CLOCKS[args.clock]
     df = synthetic_ethogram(args.rows)
     a, b, c = naive(df), vectorised(df), dataframe_api(df)
     for k, v in a.items():
