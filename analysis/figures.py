@@ -142,7 +142,8 @@ def panel_figure(panels: list[Panel], metric: str, *, title: str = "",
             nseeds = int(b["n"].max())
             # Episodes without data (no swarm decided) are gaps, never bridged by a line.
             b = b.set_index("episode").reindex(range(int(b["episode"].max()) + 1)).reset_index()
-            ax.plot(b["episode"], b["mean"], color=colours[lab], lw=1.2, label=f"{lab} (n={nseeds})")
+            ax.plot(b["episode"], b["mean"], color=colours[lab], lw=1.2,
+                    label=f"{lab} (n={nseeds})")
             ax.fill_between(b["episode"], b["low"], b["high"], color=colours[lab], alpha=0.2, lw=0)
         if metric == "reward_norm":  # bounded in [0, 1]: a t-band beyond it says "few seeds"
             ax.set_ylim(-0.05, 1.05)

@@ -117,7 +117,8 @@ def find_runs(path: str | Path) -> list[Path]:
     """
     root = Path(path)
     if not root.exists():
-        raise AnalysisError(f"{root}: no such file or directory (expected a run or sweep directory)")
+        raise AnalysisError(
+            f"{root}: no such file or directory (expected a run or sweep directory)")
     if (root / MANIFEST).is_file():
         return [root]
     found = sorted(p.parent for p in root.rglob(MANIFEST) if not any(
@@ -134,7 +135,8 @@ def find_runs(path: str | Path) -> list[Path]:
     return found
 
 
-def _params_of(manifest: Mapping[str, Any], task: Mapping[str, Any]) -> tuple[str | None, dict, Any, str]:
+def _params_of(manifest: Mapping[str, Any], task: Mapping[str, Any]
+               ) -> tuple[str | None, dict, Any, str]:
     """(method, params, seed, kind) of a run from its task file, manifest or scenario."""
     scen = manifest.get("scenario")
     ctl = scen.get("controller", {}) if isinstance(scen, Mapping) else {}
@@ -197,7 +199,8 @@ def _match(series: pd.Series, want: Any) -> pd.Series:
         vals = list(want)
         if all(isinstance(v, (int, float, np.number)) for v in vals):
             num = pd.to_numeric(series, errors="coerce")
-            return np.isclose(num.to_numpy(float)[:, None], np.asarray(vals, float)[None, :]).any(axis=1)
+            return np.isclose(num.to_numpy(float)[:, None],
+                              np.asarray(vals, float)[None, :]).any(axis=1)
         return series.isin(vals)
     if isinstance(want, (int, float, np.number)) and not isinstance(want, bool):
         num = pd.to_numeric(series, errors="coerce").to_numpy(float)
@@ -276,7 +279,8 @@ class RunSet:
         if stop is not None:
             spec = (spec, stop)
         lo, hi, explicit = _episode_set(spec)
-        return replace(self, episode_range=(lo, hi, None if explicit is None else frozenset(explicit)))
+        chosen = None if explicit is None else frozenset(explicit)
+        return replace(self, episode_range=(lo, hi, chosen))
 
     def filter(self, expression: ds.Expression) -> RunSet:
         """Add a pyarrow filter on ethogram columns, pushed down to the scan.
@@ -334,7 +338,8 @@ class RunSet:
         try:
             schema = pa.unify_schemas(list(schemas.values()), promote_options="permissive")
         except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
-            raise AnalysisError(f"{self.root}: ethogram files disagree on column types ({exc})") from None
+            raise AnalysisError(
+                f"{self.root}: ethogram files disagree on column types ({exc})") from None
         schema = pa.schema([f for f in schema], metadata=None)
         return ds.dataset(paths, format="parquet", schema=schema), files, declared
 
@@ -379,7 +384,8 @@ class RunSet:
                 run_idx.append(np.full(b.num_rows, i, np.int32))
                 ep.append(np.full(b.num_rows, e, np.int64))
         except (OSError, pa.ArrowInvalid) as exc:  # pyarrow's message names the file
-            raise AnalysisError(f"{self.root}: an ethogram file could not be read ({exc})") from None
+            raise AnalysisError(
+                f"{self.root}: an ethogram file could not be read ({exc})") from None
         schema = pa.schema([dset.schema.field(n) for n in names])
         table = pa.Table.from_batches(batches, schema=schema) if batches else schema.empty_table()
         idx = np.concatenate(run_idx) if run_idx else np.zeros(0, np.int32)
@@ -395,7 +401,8 @@ class RunSet:
                 table = table.set_column(i_ep, "agent_episode", own)
         table = table.add_column(0, "episode", pa.array(episode))
         meta = self.runs.reset_index(drop=True)
-        run_cols = [c for c in meta.columns if c not in ("dir", "status", "cell", "panels", "label")]
+        run_cols = [c for c in meta.columns
+                    if c not in ("dir", "status", "cell", "panels", "label")]
         take = pa.array(idx)
         for pos, c in enumerate(run_cols):
             if c in ("run", "kind", "method"):  # categorical: codes per run, unique dictionary

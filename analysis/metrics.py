@@ -16,7 +16,8 @@ rows, whatever rule marked ``d``.
 
 with ``[r_lo, r_hi]`` the range of the testbed's reward function: [0, 1] for both Table 6
 (the ecosystem) and Eq. 21 (the tracker); pass ``reward_range`` for another reward
-function (e.g. the tracker's optional penalty for losing the target).  1 means every decision earned the best reward there is.
+function (e.g. the tracker's optional penalty for losing the target).  1 means every
+decision earned the best reward there is.
 
 *Normalised total Q* of episode e (Fig. 19-20).  ``Q_e(agent, s, a)`` is the last value of
 ``q`` recorded for the pair in episode e (the estimate in force when the episode ended;

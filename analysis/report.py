@@ -77,10 +77,12 @@ class Family:
 
 FAMILIES: tuple[Family, ...] = (
     Family("rc", ("irc", "rcrc"), {"reward_norm": (13, 14)},
-           (Claim("rcrc", "irc", ">=", "RCRC has a higher or comparable average reward than IRC"),)),
+           (Claim("rcrc", "irc", ">=",
+                  "RCRC has a higher or comparable average reward than IRC"),)),
     Family("ac", ("ac", "acrc"), {"reward_norm": (15, 16)},
            (Claim("acrc", "ac", ">", "ACRC has a higher average reward than AC"),)),
-    Family("mc", ("mc", "toe", "eoe"), {"reward_norm": (17, 18), "q_norm": (19, 20), "q_rms": (21, 22)},
+    Family("mc", ("mc", "toe", "eoe"),
+           {"reward_norm": (17, 18), "q_norm": (19, 20), "q_rms": (21, 22)},
            (Claim("toe", "mc", ">", "TOE does better than conventional MC"),
             Claim("eoe", "mc", ">", "EOE does better than conventional MC"),
             Claim("toe", "eoe", ">=", "TOE tends to do better than EOE"))),
@@ -123,7 +125,9 @@ def verdict(relation: str, c: Comparison) -> str:
     if relation == ">":
         if significant and c.diff > 0:
             return "agrees"
-        return "contradicts" if significant and c.diff < 0 else "not shown (no significant difference)"
+        if significant and c.diff < 0:
+            return "contradicts"
+        return "not shown (no significant difference)"
     if significant and c.diff < 0:
         return "contradicts"
     return "agrees" if (significant and c.diff > 0) else "agrees (comparable)"
@@ -208,7 +212,8 @@ def build_report(path: str | Path, out: str | Path | None = None, *,
     rows: list[dict[str, Any]] = []
     for fam in families:
         methods = [m for m in fam.methods if m in present]
-        drawn = methods + ([b for b in baselines if b not in methods] if fam.name != "other" else [])
+        drawn = methods + ([b for b in baselines if b not in methods]
+                           if fam.name != "other" else [])
         for metric, numbers in fam.figures.items():
             fig_lines, fig_rows = _figure(ctx, fam, metric, numbers, methods, drawn)
             lines += fig_lines
@@ -397,7 +402,8 @@ def _cell_name(label: str, runs: pd.Series, table: pd.DataFrame) -> str:
         cell = json.loads(cells[0]) if len(cells) == 1 else {}
     except (TypeError, ValueError):
         cell = {}
-    params = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in cell.items())
+    params = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                       for k, v in cell.items())
     return f"{label} ({params})" if params else label
 
 
@@ -431,7 +437,8 @@ def _versus_random(panels: list[Panel], table: pd.DataFrame, fraction: float
               "set of runs once: an arm drawn in several panels is tested once). With n "
               "seeds the smallest two-sided Wilcoxon p is 2/2^n (0.0625 for 5 seeds), so "
               "the sensitivity check cannot reach 0.05 below 6 seeds."), "",
-             "| method (cell) | − random, by how much (95% CI), test | effect size (95% CI) | verdict (adjusted) |",
+             "| method (cell) | − random, by how much (95% CI), test | effect size (95% CI) "
+             "| verdict (adjusted) |",
              "|---|---|---|---|"]
     rows = []
     for e in entries:
@@ -443,7 +450,8 @@ def _versus_random(panels: list[Panel], table: pd.DataFrame, fraction: float
             v = "beats random" if c.diff > 0 else "worse than random"
         else:
             v = "not distinguishable from random"
-        lines.append(f"| {e['name']} | {_ahead(e['label'], 'RANDOM', c, metric)} | {_effect(c)} | {v} |")
+        lines.append(f"| {e['name']} | {_ahead(e['label'], 'RANDOM', c, metric)} "
+                     f"| {_effect(c)} | {v} |")
         rows.append({"cell": e["name"], "method": e["method"], "verdict": v,
                      "episodes": e["total"], **c.to_dict()})
     beat = pd.DataFrame(rows)
@@ -467,8 +475,9 @@ def _outcomes(metrics: pd.DataFrame, table: pd.DataFrame, fraction: float) -> li
     for lab, g in metrics.groupby(labels, sort=True):
         row = {"method": lab, "runs": g["run"].nunique()}
         for c in cols:
-            row[c] = tail_means(g, c, fraction=fraction).mean() if g["seed"].nunique() == g["run"].nunique() \
-                else g.groupby("run", observed=True)[c].mean().mean()
+            one_run_per_seed = g["seed"].nunique() == g["run"].nunique()
+            row[c] = (tail_means(g, c, fraction=fraction).mean() if one_run_per_seed
+                      else g.groupby("run", observed=True)[c].mean().mean())
         rows.append(row)
     outc = run_outcomes(table)
     if len(outc):
@@ -480,11 +489,13 @@ def _outcomes(metrics: pd.DataFrame, table: pd.DataFrame, fraction: float) -> li
         means = outc.groupby("label")[keep].mean()
         for row in rows:
             for c in keep:
-                row[c] = means.loc[row["method"], c] if row["method"] in means.index else float("nan")
+                row[c] = (means.loc[row["method"], c] if row["method"] in means.index
+                          else float("nan"))
     frame = pd.DataFrame(rows)
     header = "| " + " | ".join(frame.columns) + " |"
     lines += [header, "|" + "---|" * len(frame.columns)]
     for _, r in frame.iterrows():
-        lines.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r) + " |")
+        cells = (f"{v:.4g}" if isinstance(v, float) else str(v) for v in r)
+        lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     return lines

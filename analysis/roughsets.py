@@ -61,15 +61,17 @@ def approximations(table: pd.DataFrame, attributes: Sequence[str] = ATTRIBUTES, 
     """
     missing = [c for c in (*attributes, action, decision) if c not in table]
     if missing:
-        raise rs.RoughSetError(f"ethogram has no column(s) {missing}; it has {list(table.columns)}")
-    t = rs.discretize(table[list(dict.fromkeys([*attributes, action, decision]))].reset_index(drop=True),
-                      [c for c in attributes if c != action])
+        raise rs.RoughSetError(f"ethogram has no column(s) {missing}; "
+                               f"it has {list(table.columns)}")
+    used = list(dict.fromkeys([*attributes, action, decision]))
+    t = rs.discretize(table[used].reset_index(drop=True), [c for c in attributes if c != action])
     b = list(dict.fromkeys([action, *attributes]))
     accepted = t[decision].to_numpy() == 1
     lower = rs.lower_approximation(t, b, accepted)
     upper = rs.upper_approximation(t, b, accepted)
-    nu_bar = rs.average_coverage(t, [c for c in attributes if c != action], decision=decision,
-                                 action=action, by_action=True) if len(t) else pd.Series(dtype=float)
+    nu_bar = (rs.average_coverage(t, [c for c in attributes if c != action], decision=decision,
+                                  action=action, by_action=True)
+              if len(t) else pd.Series(dtype=float))
     in_lower = np.zeros(len(t), bool)
     in_lower[lower] = True
     in_upper = np.zeros(len(t), bool)
@@ -93,7 +95,8 @@ def approximations(table: pd.DataFrame, attributes: Sequence[str] = ATTRIBUTES, 
 
 
 def episode_coverage(df: pd.DataFrame, attributes: Sequence[str] = ATTRIBUTES, *,
-                     action: str = "a", decision: str = "d", per_agent: bool = False) -> pd.DataFrame:
+                     action: str = "a", decision: str = "d",
+                     per_agent: bool = False) -> pd.DataFrame:
     """Average lower rough coverage per episode (Eq. 26) and per action (Eq. 37).
 
     Args:

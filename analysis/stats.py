@@ -234,6 +234,7 @@ def compare(a: pd.Series, b: pd.Series, *, level: float = 0.95) -> Comparison:
         j = 1 - 3 / (4 * (na + nb) - 9)  # Hedges' small-sample correction
         scale = 1 / np.sqrt(1 / na + 1 / nb)
         g = float(j * diff / pooled)
-        lo_e, hi_e = (j * x for x in _nct_interval(diff / pooled * scale, na + nb - 2, scale, level))
+        lo_e, hi_e = (j * x for x in _nct_interval(diff / pooled * scale, na + nb - 2, scale,
+                                                    level))
     return Comparison(diff, float(ci.low), float(ci.high), float(res.pvalue), float("nan"),
                       "Welch t", min(na, nb), float(va.mean()), float(vb.mean()), g, lo_e, hi_e)

@@ -38,7 +38,8 @@ from learning.ethogram import Ethogram, EthogramRecorder
 from learning.records import Manifest, write_ethogram
 
 
-def write_run(run_dir: Path, episodes: int, *, agents: int = 3, steps: int = 15, seed: int = 0) -> None:
+def write_run(run_dir: Path, episodes: int, *, agents: int = 3, steps: int = 15,
+              seed: int = 0) -> None:
     rng = np.random.default_rng(seed)
     manifest = Manifest(run_dir, method="toe", params={"epsilon": 0.1}, seed=seed, kind="ecosystem")
     recs = [EthogramRecorder(i) for i in range(agents)]

@@ -13,9 +13,10 @@ Figures (issue 9):
 
 ``ecosim run`` speeds are the manifest's ``timing.sim_s_per_wall_s`` (the simulation
 loop with its writer, no start-up) and simulated seconds per CPU second of the runner's
-process (``timing.cpu_s``, less sensitive to a loaded machine).  Runs are interleaved (env, run, base, env, ...) so a
-burst of load elsewhere falls on all of them; each figure is the median over
-``--repeat`` runs and the median of the per-round ratios is reported beside it.
+process (``timing.cpu_s``, less sensitive to a loaded machine).  Runs are interleaved
+(env, run, base, env, ...) so a burst of load elsewhere falls on all of them; each figure
+is the median over ``--repeat`` runs and the median of the per-round ratios is reported
+beside it.
 
 Usage:  python bench/bench_env.py [--repeat 5] [--duration 300] [--seed 1] [--base main]
 """
@@ -68,7 +69,8 @@ def run_speed(tree: Path, duration: float, seed: int, method: str | None) -> tup
             raise SystemExit(f"{' '.join(cmd)} failed in {tree}:\n{done.stderr}")
         (manifest,) = Path(out).glob("*/manifest.json")
         m = json.loads(manifest.read_text())
-        return float(m["timing"]["sim_s_per_wall_s"]), m["counts"]["sim_time"] / m["timing"]["cpu_s"]
+        return (float(m["timing"]["sim_s_per_wall_s"]),
+                m["counts"]["sim_time"] / m["timing"]["cpu_s"])
 
 
 def main() -> None:

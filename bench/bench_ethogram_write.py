@@ -14,7 +14,8 @@ scratch directory: the Arrow path the runner uses, and the pandas-conversion pat
 reports the per-file cost of each and their ratio.  The machine is shared, so every
 figure is the median of ``--repeat`` runs; the load average is printed beside it.
 
-    python bench/bench_ethogram_write.py [--duration 300] [--repeat 3] [--scenario scenarios/storm.yaml]
+    python bench/bench_ethogram_write.py [--duration 300] [--repeat 3] \\
+        [--scenario scenarios/storm.yaml]
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ def one_run(scenario, out: Path) -> tuple[dict, list]:
     from ecosim.world import Simulation
 
     kept: list = []
-    result = Run(scenario, out=out, simulation_factory=lambda s: _Keep(Simulation(s), kept)).execute()
+    result = Run(scenario, out=out,
+                 simulation_factory=lambda s: _Keep(Simulation(s), kept)).execute()
     if result.status != "complete":
         sys.exit(f"run {result.status}: {result.reason}")
     return {
@@ -78,7 +80,8 @@ def rewrite(ethograms: list, scratch: Path, *, via_pandas: bool) -> float:
     meta = {"scenario": "bench", "seed": 0, "method": "irc", "params": {}}
     t0 = time.perf_counter()
     for i, eth in enumerate(ethograms):
-        table = pa.Table.from_pandas(eth.to_pandas(), preserve_index=False) if via_pandas else eth.to_arrow()
+        table = (pa.Table.from_pandas(eth.to_pandas(), preserve_index=False) if via_pandas
+                 else eth.to_arrow())
         write_ethogram(scratch, i, table, meta)
     return time.perf_counter() - t0
 
@@ -86,7 +89,8 @@ def rewrite(ethograms: list, scratch: Path, *, via_pandas: bool) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "storm.yaml"))
-    ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated seconds (default: the scenario's)")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
 
@@ -95,7 +99,8 @@ def main() -> None:
         sc = override(sc, duration=args.duration)
     no_ethograms = override(sc, **{"output.ethograms": False})
     print(f"scenario {sc.name}: {sc.bots.count} bots, {sc.duration:g} sim s, method "
-          f"{sc.controller.method}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+          f"{sc.controller.method}; load average {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} cores")
     runs, off_walls, arrow_ms, pandas_ms = [], [], [], []
     with tempfile.TemporaryDirectory(dir=ROOT) as tmp:  # the disk runs are written to
         for k in range(args.repeat):
@@ -108,12 +113,15 @@ def main() -> None:
             pandas_ms.append(1e3 * rewrite(kept, Path(tmp) / f"pandas{k}", via_pandas=True) / n)
             print(f"  run {k + 1}: wall {fig['wall']:.2f} s ({fig['speed']:.1f} sim s/wall s), "
                   f"{fig['episodes']} episodes, {fig['rows']} rows; simulation thread in the "
-                  f"write path {1e3 * fig['write']:.0f} ms = {100 * fig['write'] / fig['wall']:.2f} % "
-                  f"(CPU {1e3 * fig['write_cpu']:.0f} ms = {100 * fig['write_cpu'] / fig['cpu']:.2f} % "
+                  f"write path {1e3 * fig['write']:.0f} ms = "
+                  f"{100 * fig['write'] / fig['wall']:.2f} % "
+                  f"(CPU {1e3 * fig['write_cpu']:.0f} ms = "
+                  f"{100 * fig['write_cpu'] / fig['cpu']:.2f} % "
                   f"of the run's CPU); "
                   f"writer process CPU {1e3 * fig['writer_cpu']:.0f} ms vs simulation CPU "
                   f"{1e3 * fig['cpu']:.0f} ms; same run without ethograms "
-                  f"{off.wall_time:.2f} s; synchronous rewrite per file: arrow {arrow_ms[-1]:.2f} ms, "
+                  f"{off.wall_time:.2f} s; synchronous rewrite per file: "
+                  f"arrow {arrow_ms[-1]:.2f} ms, "
                   f"pandas {pandas_ms[-1]:.2f} ms")
     med = statistics.median
     shares = [r["write"] / r["wall"] for r in runs]
@@ -127,7 +135,8 @@ def main() -> None:
     print(f"median wall with ethograms {on:.2f} s, without {off:.2f} s: difference "
           f"{100 * (on - off) / on:+.1f} % of the run (noisy on a shared machine)")
     print(f"median synchronous write per file (atomic, fsync): arrow path {med(arrow_ms):.2f} ms, "
-          f"pandas path {med(pandas_ms):.2f} ms (pandas/arrow = {med(pandas_ms) / med(arrow_ms):.2f}x); "
+          f"pandas path {med(pandas_ms):.2f} ms "
+          f"(pandas/arrow = {med(pandas_ms) / med(arrow_ms):.2f}x); "
           f"load average now {os.getloadavg()[0]:.2f}")
 
 

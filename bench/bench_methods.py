@@ -46,7 +46,8 @@ class NaiveNumpyQ:
     the row's values), so the two do the same work.
     """
 
-    def __init__(self, n_states: int, n_actions: int, *, alpha=0.1, gamma=0.95, epsilon=0.1, seed=0):
+    def __init__(self, n_states: int, n_actions: int, *, alpha=0.1, gamma=0.95, epsilon=0.1,
+                 seed=0):
         self.Q = np.zeros((n_states, n_actions))
         self.alpha, self.gamma, self.epsilon = alpha, gamma, epsilon
         self.rng = np.random.default_rng(seed)
@@ -62,7 +63,8 @@ class NaiveNumpyQ:
     def observe(self, state, action, reward, next_state):
         r_ref = self.Q[state].max()
         q = self.Q[state, action]
-        self.Q[state, action] = q + self.alpha * (reward + self.gamma * self.Q[next_state].max() - q)
+        target = reward + self.gamma * self.Q[next_state].max()
+        self.Q[state, action] = q + self.alpha * (target - q)
         vals = self.Q[state].tolist()
         self.ethogram.record(None, state, None, range(len(vals)), action, vals, vals, reward, r_ref)
 
@@ -129,7 +131,8 @@ def figures(seeds: int) -> None:
         print(f"  seed {seed}: first optimal at episode {first}, optimal from episode {stays} on; "
               f"final {tr.returns[-1]:.4f}")
     ok = [f for f in firsts if f is not None]
-    print(f"  optimal and staying so by episode {max(ok) if ok else '-'} in {len(ok)}/{seeds} seeds")
+    print(f"  optimal and staying so by episode {max(ok) if ok else '-'} "
+          f"in {len(ok)}/{seeds} seeds")
     cliff = make_problem("cliff")
     for episodes in (5000, 20000):
         print(f"mc_wis on cliff (optimum {cliff.optimal_return():.4f}), {episodes} episodes")

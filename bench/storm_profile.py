@@ -50,7 +50,8 @@ def _set(obj, key: str, value) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario")
-    ap.add_argument("--until", type=float, default=None, help="simulated seconds (default: duration)")
+    ap.add_argument("--until", type=float, default=None,
+                    help="simulated seconds (default: duration)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     sc = load(args.scenario)
@@ -81,7 +82,8 @@ def main() -> None:
     wall = time.perf_counter()
     sim.run(until=until, on_episode=on_episode, on_progress=on_progress)
     wall = time.perf_counter() - wall
-    print(f"# {args.scenario} seed {sc.seed} method {sc.controller.method}: {until:g} sim s in {wall:.1f} wall s")
+    print(f"# {args.scenario} seed {sc.seed} method {sc.controller.method}: "
+          f"{until:g} sim s in {wall:.1f} wall s")
     for k, v in sim.stats.items():
         print(f"{k}: {v}")
     print("t, alive, dormant, swarms:", " ".join(f"{a}/{b}/{c}/{d}" for a, b, c, d in alive))
@@ -90,7 +92,8 @@ def main() -> None:
     if not len(df):
         return
     def pct(c):
-        return {int(k): round(100 * v, 2) for k, v in df[c].value_counts(normalize=True).sort_index().items()}
+        shares = df[c].value_counts(normalize=True).sort_index()
+        return {int(k): round(100 * v, 2) for k, v in shares.items()}
     print("state occupancy %:", pct("s"))
     print("pc occupancy %:", pct("pc"))
     print("action share %:", pct("a"))

@@ -54,7 +54,8 @@ def test_episode_filter_never_opens_other_files(tree: Path) -> None:
     (tree / "b" / "rcrc-0" / "ethograms" / "episode-000002.parquet").write_bytes(b"garbage")
     df = analysis.load(tree / "b" / "rcrc-0", episodes=(0, 2))
     assert sorted(df["episode"].unique()) == [0, 1]
-    with pytest.raises(analysis.AnalysisError, match=r"episode-000002.parquet: not a readable Parquet file"):
+    with pytest.raises(analysis.AnalysisError,
+                       match=r"episode-000002.parquet: not a readable Parquet file"):
         analysis.load(tree / "b" / "rcrc-0")
 
 
@@ -64,7 +65,8 @@ def test_runset_is_lazy_and_pushes_row_filters_down(tree: Path) -> None:
     assert len(rs) == 2
     df = rs.filter(ds.field("d") == 1).to_pandas(columns=["d", "r"])
     assert len(df) == 3 + 3 and (df["d"] == 1).all()
-    assert list(df.columns) == ["run", "kind", "method", "seed", "beta", "alpha", "episode", "r", "d"]
+    assert list(df.columns) == ["run", "kind", "method", "seed", "beta", "alpha", "episode",
+                                "r", "d"]
 
 
 def test_episode_comes_from_the_file_and_agent_counter_is_kept(tmp_path: Path) -> None:

@@ -90,8 +90,9 @@ def test_report_compares_every_method_with_random(sweep: Path, report: Path) -> 
     assert vr["p_adj"].tolist() == pytest.approx(analysis.holm(vr["p"]).tolist())
     m = analysis.episode_metrics(analysis.load(sweep))
     total = int(m.loc[m.method.isin(["irc", "random"]), "episode"].max() + 1)
-    c = analysis.compare(analysis.tail_means(m[m.method == "irc"], "reward_norm", episodes=total),
-                         analysis.tail_means(m[m.method == "random"], "reward_norm", episodes=total))
+    c = analysis.compare(
+        analysis.tail_means(m[m.method == "irc"], "reward_norm", episodes=total),
+        analysis.tail_means(m[m.method == "random"], "reward_norm", episodes=total))
     row = vr[vr.method == "irc"].iloc[0]
     assert row["diff"] == pytest.approx(c.diff) and row["p"] == pytest.approx(c.p)
     beats = row["p_adj"] < 0.05 and row["diff"] > 0
@@ -109,4 +110,5 @@ def test_report_of_a_missing_folder_is_a_clear_error(tmp_path: Path) -> None:
     """A folder that does not exist gives one error line and exit status 2."""
     res = _ecosim("report", str(tmp_path / "nope"))
     assert res.returncode == 2
-    assert res.stderr.strip() == f"error: {tmp_path / 'nope'}: no such file or directory (expected a run or sweep directory)"
+    assert res.stderr.strip() == (f"error: {tmp_path / 'nope'}: no such file or directory "
+                                  "(expected a run or sweep directory)")

@@ -84,7 +84,8 @@ def test_duckdb_groups_two_real_runs(tmp_path: Path, monkeypatch: pytest.MonkeyP
     monkeypatch.chdir(tmp_path)  # the query as a user types it, in the folder of runs/
     con = duckdb.connect()
     got = con.sql("select method, seed, avg(r) as r, count(*) as n from "
-                  "'runs/*/ethograms/*.parquet' where d = 1 group by all order by method").fetchall()
+                  "'runs/*/ethograms/*.parquet' where d = 1 group by all order by method"
+                  ).fetchall()
     assert [(m, s) for m, s, _, _ in got] == [("irc", 1), ("mc", 2)]
     df = analysis.load(tmp_path / "runs")
     for method, seed, r, n in got:

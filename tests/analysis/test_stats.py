@@ -29,12 +29,14 @@ def test_mean_band_per_group_and_episode() -> None:
 
 def test_tail_means_use_the_last_half_of_the_longest_run() -> None:
     """Runs are averaged over the last half of the longest run's episodes; none there is NaN."""
-    m = pd.DataFrame({"run": ["r0"] * 4 + ["r1"] * 6 + ["r2"] * 2, "seed": [0] * 4 + [1] * 6 + [2] * 2,
+    m = pd.DataFrame({"run": ["r0"] * 4 + ["r1"] * 6 + ["r2"] * 2,
+                      "seed": [0] * 4 + [1] * 6 + [2] * 2,
                       "episode": [0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 0, 1],
                       "x": [0, 0, 1, 3, 0, 0, 5, 7, 100, 100, 9, 9]})
     tm = analysis.tail_means(m, "x")
     assert tm[0] == 3.0 and tm[1] == pytest.approx((7 + 100 + 100) / 3) and np.isnan(tm[2])
-    assert analysis.tail_means(m, "x", episodes=4).to_dict() == {0: 2.0, 1: 6.0, 2: pytest.approx(np.nan, nan_ok=True)}
+    assert analysis.tail_means(m, "x", episodes=4).to_dict() == {
+        0: 2.0, 1: 6.0, 2: pytest.approx(np.nan, nan_ok=True)}
 
 
 def test_compare_pairs_by_seed() -> None:

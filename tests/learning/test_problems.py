@@ -88,24 +88,17 @@ def test_cards_at_21_only_stick() -> None:
     assert c.actions((12, 5)) == ("hit", "stick")
 
 
-def test_cards_stick_sampler_matches_model() -> None:
-    """Simulated dealer play reproduces the exact stick outcome probabilities."""
-    c = CardGame()
-    rng = np.random.default_rng(11)
-    n = 40_000
-    counts = Counter(c.step((18, 7), "stick", rng)[0] for _ in range(n))
-    for prob, r, _, _ in c.transitions((18, 7), "stick"):
-        assert counts[r] / n == pytest.approx(prob, abs=4 * math.sqrt(prob * (1 - prob) / n))
-
-
-def test_cliff_sampler_matches_model() -> None:
-    """Slippery moves are drawn with the probabilities of the model."""
-    c = SlipperyCliff(slip=0.3)
-    rng = np.random.default_rng(5)
-    n = 30_000
-    counts = Counter(c.step((1, 3), "E", rng)[1] for _ in range(n))
-    for prob, _, s2, _ in c.transitions((1, 3), "E"):
-        assert counts[s2] / n == pytest.approx(prob, abs=4 * math.sqrt(prob * (1 - prob) / n))
+@pytest.mark.parametrize(("problem", "s", "a", "outcome", "seed", "n"), [
+    (CardGame(), (18, 7), "stick", 0, 11, 40_000),  # the reward: the dealer's play
+    (SlipperyCliff(slip=0.3), (1, 3), "E", 1, 5, 30_000),  # the next state: slips
+], ids=["cards-stick", "cliff-slip"])
+def test_sampler_matches_model(problem, s, a, outcome: int, seed: int, n: int) -> None:
+    """step draws each outcome (reward or next state) with the model's probability."""
+    rng = np.random.default_rng(seed)
+    counts = Counter(problem.step(s, a, rng)[outcome] for _ in range(n))
+    for prob, *result in problem.transitions(s, a):  # (prob, r, s2, done)
+        assert counts[result[outcome]] / n == pytest.approx(
+            prob, abs=4 * math.sqrt(prob * (1 - prob) / n))
 
 
 def test_random_return_matches_simulation() -> None:
@@ -114,7 +107,8 @@ def test_random_return_matches_simulation() -> None:
     ctl = learning.make("random", seed=1)
     rng = np.random.default_rng(2)
     rets = [run_episode(ctl, c, rng).ret for _ in range(20_000)]
-    assert np.mean(rets) == pytest.approx(c.random_return(), abs=4 * np.std(rets) / math.sqrt(20_000))
+    assert np.mean(rets) == pytest.approx(c.random_return(),
+                                          abs=4 * np.std(rets) / math.sqrt(20_000))
 
 
 def test_run_episode_records_every_step() -> None:
@@ -149,7 +143,8 @@ def test_policy_return_refuses_unavailable_action() -> None:
 
 def test_unknown_problem_is_refused() -> None:
     """make_problem names the unknown problem and lists the known ones."""
-    with pytest.raises(UnknownProblemError, match="unknown problem 'chess'; known problems: bandit"):
+    with pytest.raises(UnknownProblemError,
+                       match="unknown problem 'chess'; known problems: bandit"):
         make_problem("chess")
 
 
