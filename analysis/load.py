@@ -37,7 +37,7 @@ import json
 import os
 import re
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -69,6 +69,37 @@ class AnalysisError(EcosimError):
 
 class AnalysisWarning(UserWarning):
     """Something under the path was skipped or looks incomplete (the message says what and why)."""
+
+
+class Declared(Mapping[str, Any]):
+    """Run id -> the value the run's ethogram files declare under one key; read-only.
+
+    pandas deep-copies ``DataFrame.attrs`` on nearly every operation; this map is shared
+    instead (copying returns it), so a frame of hundreds of runs pays nothing per operation.
+    """
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        self._data = dict(data)
+
+    def __getitem__(self, run: str) -> Any:
+        return self._data[run]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"Declared({self._data!r})"
+
+    def __copy__(self) -> Declared:
+        return self
+
+    def __deepcopy__(self, memo: dict) -> Declared:
+        return self
 
 
 def read_json(path: str | Path, what: str) -> dict[str, Any]:
@@ -420,14 +451,15 @@ class RunSet:
     def to_pandas(self, columns: list[str] | None = None) -> pd.DataFrame:
         """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical).
 
-        ``attrs`` holds what the runs' files declare (:data:`DECLARED`), by run id.
+        ``attrs`` holds what the runs' files declare (:data:`DECLARED`), by run id (a
+        read-only :class:`Declared` map).
         """
         table = self.to_arrow(columns)
         df = table.to_pandas()
         md = table.schema.metadata or {}
         for key in DECLARED:
             if key.encode() in md:
-                df.attrs[key] = json.loads(md[key.encode()])
+                df.attrs[key] = Declared(json.loads(md[key.encode()]))
         return df
 
 
