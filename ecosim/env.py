@@ -49,6 +49,7 @@ from ecosim.scenario import Scenario, check_controller, load
 from ecosim.world import tables as T
 from ecosim.world.boundary import Batch, Ended, EpisodeEnded, Event, Formed, IllegalActionError
 from ecosim.world.world import World
+from learning import seeding
 
 __all__ = ["EcosimParallelEnv", "EnvArgumentError", "IllegalActionError", "parallel_env"]
 
@@ -232,8 +233,7 @@ class EcosimParallelEnv(ParallelEnv):
     def action_space(self, agent: str) -> spaces.Discrete:
         """``Discrete(12)``: index ``k - 1`` for Table 5 action ``k`` (its sampler seeded
         from the env's seed and the swarm id, so that two envs with one seed sample alike)."""
-        seq = np.random.SeedSequence([self._seed, max(_swarm_id(agent), 0)])
-        return spaces.Discrete(12, seed=np.random.Generator(np.random.PCG64(seq)))
+        return spaces.Discrete(12, seed=seeding.keyed(self._seed, max(_swarm_id(agent), 0)))
 
     # -- the run ----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):

@@ -3,6 +3,8 @@
 import dataclasses
 import math
 
+import numpy as np
+
 import learning
 
 
@@ -42,5 +44,5 @@ class Greedy(learning.Controller):
 
 
 if __name__ == "__main__":
-    learning.check_controller(Greedy())
+    learning.check_controller(Greedy(rng=np.random.default_rng(0)))  # seeded: reproducible
     print("Greedy keeps the Controller protocol")

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from learning import seeding
 from learning.controller import Controller
 from learning.errors import EcosimError
 from learning.ethogram import CORE_COLUMNS, Ethogram
@@ -251,7 +252,7 @@ def check_controller(
     problem = {s: tuple(a) for s, a in (actions or DEFAULT_ACTIONS).items()}
     if not problem or not all(problem.values()):
         raise ValueError("actions: expected a non-empty A(s) for at least one state")
-    rng = np.random.default_rng(seed)
+    rng = seeding.generator(seed)
     decide_by_reward = bool(getattr(ctl.ethogram, "decide_by_reward", False))
     s = next(iter(problem))
     for e in range(max(1, episodes)):

@@ -27,6 +27,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from learning import seeding
 from learning.errors import ParameterError, UnknownMethodError
 from learning.ethogram import Ethogram, EthogramRecorder
 
@@ -174,7 +175,8 @@ class Controller(ABC):
 
     Args:
         params: the method's hyperparameters.
-        rng: the random generator to draw from (the caller owns seeding).
+        rng: the random generator to draw from (the caller owns seeding; without one the
+            controller warns that it is unseeded, :func:`learning.seeding.unseeded`).
         agent: id written in the ethogram's ``agent`` column.
         decide_by_reward: mark ``d`` by ``r >= r_ref`` instead of by the choice.
     """
@@ -193,7 +195,7 @@ class Controller(ABC):
     ) -> None:
         # Any: each method reads the fields of its own Params subclass.
         self.params: Any = params if params is not None else type(self).Params()
-        self.rng = rng if rng is not None else np.random.default_rng()
+        self.rng = rng if rng is not None else seeding.unseeded(f"controller {self.name!r}")
         self.ethogram = EthogramRecorder(agent, decide_by_reward=decide_by_reward)
 
     # -- the protocol ----------------------------------------------------------------
@@ -369,7 +371,8 @@ def make(
     Args:
         name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe``, the
             textbook baselines, installed ``ecosim.controllers``) or ``"module:Class"``.
-        seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given).
+        seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given;
+            with neither, the controller warns that it is unseeded: :mod:`learning.seeding`).
         rng: the generator to use.
         agent: id for the ethogram's ``agent`` column.
         decide_by_reward: ``d = 1`` when ``r >= r_ref`` instead of by the choice.
@@ -378,8 +381,8 @@ def make(
     """
     cls = method_class(name)
     p = make_params(name, **params)
-    if rng is None:
-        rng = np.random.default_rng(seed)
+    if rng is None and seed is not None:
+        rng = seeding.generator(seed)
     return cls(p, rng=rng, agent=agent, decide_by_reward=decide_by_reward)
 
 

@@ -42,12 +42,14 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from learning import seeding
 from vision.config import VisionConfig, parse_vision
 from vision.devices import Devices, open_devices
 from vision.draw import draw_tracking
 from vision.errors import ConfigError, VisionError
 from vision.motion import direction
 from vision.state import reward, state
+from vision.tracker import TRACKER_STREAMS
 
 __all__ = ["ENV_ID", "TrackerEnv"]
 
@@ -104,11 +106,9 @@ class TrackerEnv(gymnasium.Env):
         """(Re)open the devices with every stream spawned from ``seed`` (as the tracker)."""
         if self._dev is not None:
             self._close_devices()
-        rig_ss, ep_ss, _ = np.random.SeedSequence(seed).spawn(3)
-        self._rng_episodes = np.random.default_rng(ep_ss)
-        self._dev = open_devices(
-            self.cfg, faster_than_real_time=self.ftrt, rng=np.random.default_rng(rig_ss)
-        )
+        rng = seeding.streams(seed, TRACKER_STREAMS)
+        self._rng_episodes = rng["episodes"]
+        self._dev = open_devices(self.cfg, faster_than_real_time=self.ftrt, rng=rng["rig"])
         d = self._dev
         self._period = 1.0 / d.camera.fps
         self._prev = d.camera.read(d.env.now)

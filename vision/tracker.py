@@ -33,6 +33,7 @@ import simpy
 import simpy.rt
 
 import learning
+from learning import seeding
 from learning.episodes import draw_length, episode_lengths
 from learning.records import Manifest, write_ethogram
 from vision.cameras import Camera
@@ -45,7 +46,10 @@ from vision.recording import TrackerRecorder
 from vision.servo import Servo
 from vision.state import LOST, reward, state
 
-__all__ = ["Tracker", "run_tracker"]
+__all__ = ["TRACKER_STREAMS", "Tracker", "run_tracker"]
+
+#: The tracker's random streams, spawned from its seed in this order (learning.seeding).
+TRACKER_STREAMS = ("rig", "episodes", "controller")
 
 _log = logging.getLogger("vision.tracker")
 
@@ -140,8 +144,9 @@ class Tracker:
         self.progress = progress
         self.stop = stop
         c = self.cfg
-        streams = np.random.SeedSequence(self.seed).spawn(3)
-        self.rng_rig, self.rng_episodes, self.rng_ctl = (np.random.default_rng(s) for s in streams)
+        seqs = seeding.sequences(self.seed, TRACKER_STREAMS)
+        rng = seeding.generators(seqs)
+        self.rng_rig, self.rng_episodes, self.rng_ctl = (rng[k] for k in TRACKER_STREAMS)
         self.W = c.camera.width
         self.manifest = Manifest(
             self.run_dir,
@@ -153,7 +158,7 @@ class Tracker:
             params=c.params,
             vision=c.model_dump(),
             mode="faster-than-real-time" if self.ftrt else "real-time",
-            rng_streams={"rig": 0, "episodes": 1, "controller": 2},
+            rng_streams=seeding.spawn_keys(seqs),
         )
         self.env: simpy.Environment | None = None
         self.emulator: EmulatedController | None = None

@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ecosim.sweep.kinds import KindProblem, deep_merge, register_kind
+from learning import seeding
 from learning.records import Manifest, write_ethogram
 
 __all__ = ["ProblemRun", "prepare_problem", "run_problem"]
@@ -72,16 +73,15 @@ def run_problem(config: Mapping[str, Any], task_dir: Path) -> dict[str, Any]:
 
     cfg = ProblemRun.model_validate(dict(config))
     run_dir = Path(task_dir) / "run"
-    ss = np.random.SeedSequence(cfg.seed)
-    ctl_seq, prob_seq = ss.spawn(2)
+    seqs = seeding.sequences(cfg.seed, ("controller", "problem"))
+    rngs = seeding.generators(seqs)
     manifest = Manifest(run_dir, kind="problem", scenario=cfg.name, problem=cfg.problem,
                         seed=cfg.seed, method=cfg.method, params=cfg.params,
                         scenario_resolved=cfg.model_dump(mode="json"),
-                        rng_streams={"controller": list(ctl_seq.spawn_key),
-                                     "problem": list(prob_seq.spawn_key)})
-    ctl = learning.make(cfg.method, rng=np.random.default_rng(ctl_seq), **cfg.params)
+                        rng_streams=seeding.spawn_keys(seqs))
+    ctl = learning.make(cfg.method, rng=rngs["controller"], **cfg.params)
     problem = make_problem(cfg.problem)
-    rng = np.random.default_rng(prob_seq)
+    rng = rngs["problem"]
     returns = []
     meta = {"scenario": cfg.name, "seed": cfg.seed, "method": cfg.method, "params": cfg.params}
     for e in range(cfg.episodes):

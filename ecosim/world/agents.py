@@ -31,6 +31,7 @@ from ecosim.world.boundary import (
     Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
 )
 from ecosim.world.clock import EpisodeRecord
+from learning import seeding
 from learning.ethogram import Ethogram
 
 __all__ = ["Controllers"]
@@ -71,10 +72,9 @@ class Controllers:
 
     def _make(self, sid: int, knowledge: Any) -> learning.Controller:
         c = self.cfg
-        stream = self.seeds.spawn(1)[0]
         ctl = learning.make(
             c.method,
-            rng=np.random.Generator(np.random.PCG64(stream)),
+            rng=seeding.child(self.seeds),  # spawn key: swarms key + (k,), k-th swarm formed
             agent=sid,
             decide_by_reward=c.decide_by_reward,
             **c.params,

@@ -28,6 +28,7 @@ from ecosim.world.boundary import (
     Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
 )
 from ecosim.world.clock import EpisodeRecord
+from learning import seeding
 from learning.batched import make_population, population_names
 
 __all__ = ["BatchedControllers", "batchable"]
@@ -102,9 +103,7 @@ class BatchedControllers(Controllers):
             if kind is Transitions:
                 self._observe_arrays(ev)
             elif kind is Formed:
-                stream = self.seeds.spawn(1)[0]
-                sl = pop.alloc(np.random.Generator(np.random.PCG64(stream)), agent=ev.swarm,
-                               episode=self.episode)
+                sl = pop.alloc(seeding.child(self.seeds), agent=ev.swarm, episode=self.episode)
                 knowledge = carried.get(ev.leader)
                 if knowledge is not None:
                     pop.load_knowledge(sl, knowledge)

@@ -53,6 +53,7 @@ from ecosim.world.records import EventLog, TrajectorySampler
 from ecosim.world.strike_effects import StrikeEffects
 from ecosim.world.swarms import Swarm, SwarmRegistry
 from ecosim.world.weather import Weather
+from learning import seeding
 
 __all__ = ["COMPONENTS", "World"]
 
@@ -84,9 +85,8 @@ class World:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.dt = float(scenario.decision_step)
-        root = np.random.SeedSequence(scenario.seed)
-        self._ss = dict(zip(COMPONENTS, root.spawn(len(COMPONENTS))))
-        rng = {k: np.random.Generator(np.random.PCG64(ss)) for k, ss in self._ss.items()}
+        self._ss = seeding.sequences(scenario.seed, COMPONENTS)
+        rng = seeding.generators(self._ss)
         self.env = simpy.Environment()
         #: what happened since the last batch, in order (handed out with each batch)
         self.events: list[Event] = []
@@ -188,7 +188,7 @@ class World:
     @property
     def rng_streams(self) -> dict[str, list[int]]:
         """Component -> spawn key of its stream (learners: ``swarms`` key + their index)."""
-        return {k: list(ss.spawn_key) for k, ss in self._ss.items()}
+        return seeding.spawn_keys(self._ss)
 
     def stop_at(self, until: float) -> None:
         """Let :meth:`advance` run until simulated time ``until`` (exclusive of the tick at

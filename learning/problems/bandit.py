@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from learning import seeding
 from learning.controller import check_range
 from learning.errors import ParameterError
 from learning.problems.base import Problem, Transition
@@ -37,7 +38,7 @@ class Bandit(Problem):
         self.k = int(k)
         self.sigma = check_range("sigma", sigma, 0.0, float("inf"), hi_open=True)
         self.seed = seed
-        self.means = np.random.default_rng(seed).normal(0.0, 1.0, self.k)
+        self.means = seeding.generator(seed).normal(0.0, 1.0, self.k)
         self._arms = tuple(range(self.k))
         self.name = f"bandit{self.k}"
 

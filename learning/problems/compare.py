@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from learning import seeding
 from learning.controller import make, method_class, method_names, param_names, params_for
 from learning.problems import make_problem
 from learning.problems.base import Problem, greedy_policy, run_episode
@@ -120,9 +121,9 @@ def run_trial(
 
     ``label`` is the problem's name in :data:`learning.problems.PROBLEMS` (default its ``name``).
     """
-    ctl_ss, env_ss = np.random.SeedSequence(seed).spawn(2)
-    ctl = make(method, rng=np.random.default_rng(ctl_ss), **method_params(method, problem))
-    rng = np.random.default_rng(env_ss)
+    rngs = seeding.streams(seed, ("controller", "problem"))
+    ctl = make(method, rng=rngs["controller"], **method_params(method, problem))
+    rng = rngs["problem"]
     marks = sorted({round(episodes * k / evals) for k in range(evals + 1)})
     trial = Trial(method, label or problem.name, seed, [], [], 0, 0.0)
     done = 0

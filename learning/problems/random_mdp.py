@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from learning import seeding
 from learning.controller import check_range
 from learning.errors import ParameterError
 from learning.problems.base import Problem, Transition
@@ -53,7 +54,7 @@ class RandomMDP(Problem):
         self.gamma = check_range("gamma", gamma, 0.0, 1.0, lo_open=True)
         self.horizon = int(horizon)
         self.name = f"mdp{self.n_states}x{self.n_actions}"
-        rng = np.random.default_rng(seed)
+        rng = seeding.generator(seed)
         self._states = tuple(range(self.n_states))
         self._actions = tuple(range(self.n_actions))
         self._table: dict[tuple[int, int], tuple[Transition, ...]] = {}

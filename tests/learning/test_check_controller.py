@@ -132,5 +132,5 @@ def test_checkpoint_of_a_user_class_names_it_by_module_and_class(tmp_path):
     ctl = learning.make("greedy_controller:Greedy", seed=0)
     learning.check_controller(ctl)
     ctl.save(tmp_path / "c.ckpt")
-    back = learning.Controller.load(tmp_path / "c.ckpt")
+    back = learning.Controller.load(tmp_path / "c.ckpt", rng=np.random.default_rng(0))
     assert type(back) is Greedy and back.knowledge() == ctl.knowledge()

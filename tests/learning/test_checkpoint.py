@@ -41,7 +41,7 @@ def test_every_method_round_trips_without_pickle(name: str, tmp_path: Path) -> N
         assert sorted(z.namelist())[:2] == ["floats.npy", "header.npy"]
     with np.load(path, allow_pickle=False) as npz:
         assert all(npz[k].dtype != object for k in npz.files)
-    back = Controller.load(path)
+    back = Controller.load(path, rng=np.random.default_rng(0))
     assert type(back) is type(ctl) and back.params == ctl.params
     assert back.knowledge() == ctl.knowledge()
     assert back.ethogram.episode == ctl.ethogram.episode
@@ -84,7 +84,7 @@ def test_an_old_pickle_loads_only_when_trusted(tmp_path: Path) -> None:
     path.write_bytes(pickle.dumps(old))
     with pytest.raises(CheckpointError):
         Controller.load(path)
-    assert Controller.load(path, trust=True).knowledge() == ctl.knowledge()
+    assert Controller.load(path, trust=True, rng=np.random.default_rng(0)).knowledge() == ctl.knowledge()
 
 
 def _bad_files(tmp_path: Path) -> dict[str, Path]:

@@ -41,11 +41,11 @@ def test_out_of_range(name, param, bad, interval):
 
 def test_boundaries_accepted():
     """β = α = 1, γ = 0 and 1, ε = 0 and 1 are in range."""
-    learning.make("irc", beta=1.0, alpha=1.0)
-    learning.make("ac", gamma=0.0)
-    learning.make("acrc", gamma=1.0)
-    learning.make("mc", epsilon=0.0)
-    learning.make("toe", epsilon=1.0)
+    learning.make("irc", beta=1.0, alpha=1.0, seed=0)
+    learning.make("ac", gamma=0.0, seed=0)
+    learning.make("acrc", gamma=1.0, seed=0)
+    learning.make("mc", epsilon=0.0, seed=0)
+    learning.make("toe", epsilon=1.0, seed=0)
 
 
 def test_not_a_number():
@@ -86,9 +86,9 @@ def test_empty_action_set():
     """act with no actions names the state."""
     for name in SEVEN:
         with pytest.raises(learning.EcosimError, match="no actions available in state 'x'"):
-            learning.make(name).act("x", ())
+            learning.make(name, seed=0).act("x", ())
 
 
 def test_attributes_list_becomes_tuple():
     """A list of attributes (as YAML gives it) is stored as a tuple."""
-    assert learning.make("eoe", attributes=["s", "a"]).params.attributes == ("s", "a")
+    assert learning.make("eoe", attributes=["s", "a"], seed=0).params.attributes == ("s", "a")

@@ -1,0 +1,60 @@
+"""learning.seeding: one stream per name, spawn keys that rebuild them, the unseeded warning."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import learning
+from learning import seeding
+
+
+def test_spawn_keys_rebuild_each_stream_from_the_seed():
+    """A manifest's spawn key and the seed give back exactly the component's stream."""
+    seqs = seeding.sequences(42, ("weather", "bots", "swarms"))
+    keys = seeding.spawn_keys(seqs)
+    assert keys == {"weather": [0], "bots": [1], "swarms": [2]}
+    draws = {k: g.random(5).tolist() for k, g in seeding.streams(42, list(keys)).items()}
+    for name, key in keys.items():
+        again = np.random.Generator(np.random.PCG64(np.random.SeedSequence(42, spawn_key=key)))
+        assert again.random(5).tolist() == draws[name]
+    assert draws["weather"] != draws["bots"]
+
+
+def test_a_name_added_at_the_end_shifts_no_earlier_stream():
+    """Streams are spawned in order: appending a component keeps the others' draws."""
+    a = seeding.streams(3, ("x", "y"))
+    b = seeding.streams(3, ("x", "y", "z"))
+    assert a["y"].random(4).tolist() == b["y"].random(4).tolist()
+
+
+def test_names_must_be_distinct():
+    """Two components of one name would share a stream: refused."""
+    with pytest.raises(ValueError, match="distinct"):
+        seeding.sequences(0, ("a", "a"))
+
+
+def test_children_are_spawned_in_turn_with_extended_keys():
+    """``child`` gives the k-th stream of a sequence, spawn key = parent key + (k,)."""
+    swarms = seeding.sequences(5, ("w", "swarms"))["swarms"]
+    first, second = seeding.child(swarms), seeding.child(swarms)
+    assert first.bit_generator.seed_seq.spawn_key == (1, 0)
+    assert second.bit_generator.seed_seq.spawn_key == (1, 1)
+    assert first.random() != second.random()
+
+
+def test_keyed_streams_depend_on_the_key_only():
+    """The same (seed, key) gives the same stream; another key another one."""
+    assert seeding.keyed(7, 3).random(3).tolist() == seeding.keyed(7, 3).random(3).tolist()
+    assert seeding.keyed(7, 3).random() != seeding.keyed(7, 4).random()
+
+
+def test_a_controller_without_a_seed_warns_from_the_callers_line():
+    """``make`` without seed or rng warns once, attributed to this file; with a seed, silent."""
+    with pytest.warns(seeding.UnseededWarning, match="'irc' built without a seed") as rec:
+        learning.make("irc")
+    assert rec[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        learning.make("irc", seed=1)
+        learning.make("irc", rng=np.random.default_rng(1))
