@@ -28,17 +28,19 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from learning import seeding
-from learning.errors import ParameterError, UnknownMethodError
+from learning.errors import NoActionError, ParameterError, UnknownMethodError
 from learning.ethogram import Ethogram, EthogramRecorder
 
 __all__ = [
     "Controller",
     "LastAct",
     "Params",
+    "StepController",
     "check_range",
     "make",
     "method_names",
     "method_reference",
+    "offered",
     "param_names",
     "params_for",
     "recall",
@@ -301,6 +303,45 @@ class Controller(ABC):
             raise CheckpointError(f"{path}: {exc}") from None
         ctl.ethogram.episode = blob["episode"]
         return ctl
+
+
+def offered(state: Hashable, actions: Sequence[Hashable]) -> tuple[Hashable, ...]:
+    """A(s) as a tuple (``actions`` itself when it is one), for ``act``.
+
+    Raises:
+        NoActionError: A(s) is empty.
+    """
+    actions = actions if type(actions) is tuple else tuple(actions)
+    if not actions:
+        raise NoActionError(f"no actions available in state {state!r}")
+    return actions
+
+
+class StepController(Controller):
+    """A :class:`Controller` whose learning from a step is the positional hook :meth:`_observe`.
+
+    The built-in methods derive from it, so that the protocol's ``observe`` signature, with
+    its keyword-only ``pc``, ``t`` and ``extra``, is written once, here.
+    """
+
+    def observe(
+        self,
+        state: Hashable,
+        action: Hashable,
+        reward: float,
+        next_state: Hashable,
+        *,
+        pc: Hashable | None = None,
+        t: float | None = None,
+        extra: Mapping[str, Any] | None = None,
+    ) -> None:
+        """Learn from one time step (s, a, r, s') and record it in the ethogram."""
+        self._observe(state, action, reward, next_state, pc, t, extra)
+
+    @abstractmethod
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
+        """The method's :meth:`observe`: learn from (s, a, r, s'), record the step."""
 
 
 def register(cls: C) -> C:

@@ -7,8 +7,7 @@ import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller, LastAct, Params, recall, register
-from learning.errors import NoActionError
+from learning.controller import LastAct, Params, StepController, offered, recall, register
 from learning.ethogram import Ethogram
 
 __all__ = ["RandomController"]
@@ -20,7 +19,7 @@ class RandomParams(Params):
 
 
 @register
-class RandomController(Controller):
+class RandomController(StepController):
     """Chooses uniformly among A(s); learns nothing. ``p`` is the choice probability."""
 
     name = "random"
@@ -32,26 +31,15 @@ class RandomController(Controller):
         self._last: LastAct | None = None
 
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        actions = tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         if not explore:
             return actions[0]  # no estimation policy: the first action, deterministically
         i = int(self.rng.integers(len(actions)))
         self._last = LastAct(state, actions, i)
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         actions, i, _ = recall(self._last, state, action, extend=True)
         k = len(actions)
         self.ethogram.record(

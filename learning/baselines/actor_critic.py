@@ -21,8 +21,7 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController
-from learning.controller import Params, check_range, register
-from learning.errors import NoActionError
+from learning.controller import Params, check_range, offered, register
 from learning.ethogram import Ethogram
 
 __all__ = ["ActorCriticTD", "ActorCriticTDParams"]
@@ -62,40 +61,21 @@ class ActorCriticTD(TabularController):
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         if not explore:
             return self._greedy(self.h, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         row = self._row(self.h, state, actions, 0.0)
         i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 13.2
         self.V.setdefault(state, 0.0)
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         p = self.params
-        actions, i, _ = self._chosen(state, action)
-        row = self._row(self.h, state, actions, 0.0)
-        w, z = self._gibbs_weights(row, actions)  # pi(b | s) = w_b / z
+        actions, i, row, w, z = self._gibbs_recall(self.h, state, action)  # pi(b|s) = w_b / z
         v = self.V.get(state, 0.0)
         delta = float(reward) + p.gamma * self.V.get(next_state, 0.0) - v  # TD error, Eq. 6.5
         self.V[state] = v + p.alpha_v * delta  # critic: w += alpha^w delta grad v (§13.5)
-        step = p.alpha * self._I * delta
-        c = step / z
-        vals = []
-        for a, w_b in zip(actions, w):
-            h = row[a] - c * w_b  # actor, theta += alpha I delta grad ln pi (§13.5; Eq. 13.2's
-            row[a] = h  # softmax: d ln pi(a|s) / d h(s, b) = 1{b = a} - pi(b|s)) ...
-            vals.append(h)
-        row[actions[i]] = vals[i] = vals[i] + step  # ... the 1{b = a} term
+        # actor: theta += alpha I delta grad ln pi(A|S) (§13.5; Eq. 13.2's softmax)
+        vals = self._ascend_ln_pi(row, actions, i, w, z, p.alpha * self._I * delta)
         self._I *= p.gamma  # I <- gamma I (§13.5)
         self.ethogram.record(t, state, pc, actions, i, tuple(vals), None, reward, v, extra)
         self._last = None

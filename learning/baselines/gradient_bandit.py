@@ -21,8 +21,8 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController
-from learning.controller import Params, check_range, register
-from learning.errors import NoActionError, ParameterError
+from learning.controller import Params, check_range, offered, register
+from learning.errors import ParameterError
 from learning.ethogram import Ethogram
 
 __all__ = ["GradientBandit", "GradientBanditParams"]
@@ -60,41 +60,22 @@ class GradientBandit(TabularController):
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         if not explore:
             return self._greedy(self.H, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         row = self._row(self.H, state, actions, 0.0)
         i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 2.11
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
-        actions, i, _ = self._chosen(state, action)
-        row = self._row(self.H, state, actions, 0.0)
-        w, z = self._gibbs_weights(row, actions)  # pi(b | s) = w_b / z
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
+        actions, i, row, w, z = self._gibbs_recall(self.H, state, action)  # pi(b|s) = w_b / z
         reward = float(reward)
         n = self.n.get(state, 0)
         if self.params.baseline:
             r_bar = self.r_bar[state] if n else reward  # R_bar_1 = R_1: no update on a first visit
         else:
             r_bar = 0.0
-        step = self.params.alpha * (reward - r_bar)
-        c = step / z
-        vals = []
-        for a, w_a in zip(actions, w):
-            h = row[a] - c * w_a  # Eq. 2.12: H(a) -= alpha (R - R_bar) pi(a), a != A ...
-            row[a] = h
-            vals.append(h)
-        row[actions[i]] = vals[i] = vals[i] + step  # ... and H(A) += alpha (R - R_bar)(1 - pi(A))
+        # Eq. 2.12: H(A) += alpha (R - R_bar)(1 - pi(A)); H(a) -= alpha (R - R_bar) pi(a), a != A
+        vals = self._ascend_ln_pi(row, actions, i, w, z, self.params.alpha * (reward - r_bar))
         self.n[state] = n + 1
         mean = self.r_bar.get(state, 0.0)
         self.r_bar[state] = mean + (reward - mean) / (n + 1)  # sample mean, incremental (Eq. 2.3)

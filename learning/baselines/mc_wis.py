@@ -25,8 +25,7 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController, first_argmax
-from learning.controller import LastAct, Params, check_range, register
-from learning.errors import NoActionError
+from learning.controller import LastAct, Params, check_range, offered, register
 from learning.ethogram import Ethogram
 
 __all__ = ["MCWeightedIS", "MCWeightedISParams"]
@@ -75,25 +74,14 @@ class MCWeightedIS(TabularController):
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         if not explore:
             return self._greedy(self.Q, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         row = self._row(self.Q, state, actions, self._q0)
         i, prob = self._epsilon_greedy(row, actions, self._eps)
         self._last = LastAct(state, actions, i, prob)
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         actions, i, b = self._chosen(state, action)
         row = self.Q.get(state)
         if row is None or action not in row:

@@ -17,8 +17,8 @@ import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
-from learning.controller import Controller, LastAct, recall
-from learning.errors import NoActionError, ParameterError
+from learning.controller import LastAct, StepController, offered, recall
+from learning.errors import ParameterError
 from learning.policies import UniformStream
 
 __all__ = ["TabularController", "check_exploration", "first_argmax"]
@@ -42,7 +42,7 @@ def first_argmax(row: dict[Hashable, float], actions: Sequence[Hashable]) -> Has
     return best
 
 
-class TabularController(Controller):
+class TabularController(StepController):
     """Base of the baselines: uniform buffer, table rows, epsilon-greedy and softmax draws.
 
     Subclasses keep their tables in attributes listed in ``knowledge_fields``.
@@ -147,11 +147,37 @@ class TabularController(Controller):
         w = [math.exp(v - top) for v in vals]
         return w, sum(w)
 
+    def _gibbs_recall(
+        self, table: dict, state: Hashable, action: Hashable
+    ) -> tuple[tuple[Hashable, ...], int, dict, list[float], float]:
+        """For a softmax-in-preferences ``observe``: A(s), the index of ``action``, the
+        preference row ``table[state]`` and the weights (w, z), pi(b | s) = w_b / z."""
+        actions, i, _ = self._chosen(state, action)
+        row = self._row(table, state, actions, 0.0)
+        w, z = self._gibbs_weights(row, actions)
+        return actions, i, row, w, z
+
+    @staticmethod
+    def _ascend_ln_pi(
+        row: dict, actions: tuple[Hashable, ...], i: int, w: list[float], z: float, step: float
+    ) -> list[float]:
+        """h(b) += step (1{b = A} - pi(b)) for every b of A(s), A = ``actions[i]``; the new h.
+
+        The gradient of ln pi(A) for a softmax in preferences (Eq. 2.12; §13.5, Eq. 13.2):
+        d ln pi(A) / d h(b) = 1{b = A} - pi(b), with pi(b) = w_b / z.
+        """
+        c = step / z
+        vals = []
+        for a, w_b in zip(actions, w):
+            h = row[a] - c * w_b  # - step pi(b), every b ...
+            row[a] = h
+            vals.append(h)
+        row[actions[i]] = vals[i] = vals[i] + step  # ... + step for b = A
+        return vals
+
     def _greedy(self, table: dict, state: Hashable, actions: Sequence[Hashable]) -> Hashable:
         """explore=False: the first best action of ``table[state]``; nothing is touched."""
-        actions = tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         row = table.get(state)
         return actions[0] if row is None else first_argmax(row, actions)
 

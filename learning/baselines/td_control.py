@@ -15,8 +15,7 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController, check_exploration
-from learning.controller import LastAct, Params, check_range, recall, register
-from learning.errors import NoActionError
+from learning.controller import LastAct, Params, check_range, offered, recall, register
 from learning.ethogram import Ethogram
 
 __all__ = ["QLearning", "Sarsa", "TDParams"]
@@ -69,6 +68,14 @@ class _TDControl(TabularController):
         self._last = LastAct(state, actions, i, prob)
         return actions[i], row
 
+    def _q_row(self, state: Hashable, action: Hashable) -> dict[Hashable, float]:
+        """Q(state, .), with Q(state, action) = q0 added if the environment chose an action
+        ``act`` never offered here."""
+        row = self.Q.get(state)
+        if row is None or action not in row:
+            row = self._row(self.Q, state, (action,), self._q0)
+        return row
+
     def _policy_value(self, row: dict[Hashable, float]) -> float:
         """E_pi[Q(s', A')] under the current exploring policy (for SARSA's cut episodes)."""
         acts = tuple(row)
@@ -92,25 +99,12 @@ class QLearning(_TDControl):
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         if not explore:
             return self._greedy(self.Q, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         return self._select(state, actions)[0]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
-        row = self.Q.get(state)
-        if row is None or action not in row:
-            row = self._row(self.Q, state, (action,), self._q0)
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
+        row = self._q_row(state, action)
         nxt = self.Q.get(next_state)
         v_next = max(nxt.values()) if nxt else 0.0
         r_ref = max(row.values())
@@ -149,9 +143,7 @@ class Sarsa(_TDControl):
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
         if not explore:
             return self._greedy(self.Q, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         if self._pending is not None and self._pending[3] != state:
             self._flush(self._pending)
         a, row = self._select(state, actions)
@@ -163,22 +155,11 @@ class Sarsa(_TDControl):
         nxt = self.Q.get(pending[3])
         self._update(pending, self._policy_value(nxt) if nxt else 0.0)
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         if self._pending is not None:  # observe without act in between: no A' to use
             self._flush(self._pending)
-        row = self.Q.get(state)
-        if row is None or action not in row:
-            row = self._row(self.Q, state, (action,), self._q0)
+        row = self._q_row(state, action)
         self._pending = (state, action, float(reward), next_state)
         self._record(state, action, reward, row, max(row.values()), pc, t, extra)
 

@@ -11,7 +11,7 @@ import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any, ClassVar
 
-from learning.controller import Controller, LastAct, Params, check_range, recall
+from learning.controller import LastAct, Params, StepController, check_range, offered, recall
 from learning.errors import NoActionError, ParameterError
 from learning.ethogram import Ethogram
 from learning.policies import UniformStream, argmax, sample_softmax
@@ -131,7 +131,7 @@ def episode_coverage(
     return res, dict(zip(labels, res.per_action.tolist(), strict=True)), labels
 
 
-class PreferenceController(Controller):
+class PreferenceController(StepController):
     """A Gibbs-softmax actor over preferences p(s, a), all starting at 0 (Alg. 2-5).
 
     Subclasses implement :meth:`_update`, returning the new p(s, a) and the reference
@@ -153,26 +153,16 @@ class PreferenceController(Controller):
     ) -> Hashable:
         """Draw a from π(s, ·), the softmax of p(s, ·) (Eq. 24); greedy when not exploring."""
         p = self.p
+        actions = offered(state, actions)
         prefs = [p.get((state, a), 0.0) for a in actions]
-        if not prefs:
-            raise NoActionError(f"no actions available in state {state!r}")
         if not explore:
             return actions[argmax(prefs)]
         i = sample_softmax(prefs, self._u())  # Eq. 24
         self._last = LastAct(state, actions, i, values=prefs)
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         """Apply the method's update line to p(s, a) and record the step in the ethogram."""
         p = self.p
         actions, i, prefs = recall(self._last, state, action, extend=True,

@@ -31,11 +31,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from learning.controller import Controller, LastAct, Params, recall, register
+from learning.controller import LastAct, Params, StepController, offered, recall, register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
-    NoActionError,
     check_absent,
     check_attributes,
     episode_coverage,
@@ -102,7 +101,7 @@ class EOEParams(RoughMCParams):
         check_absent(self.absent)
 
 
-class _OffPolicy(Controller):
+class _OffPolicy(StepController):
     """Behaviour by Eq. 35 around π(s); the episode is kept for learning at its end.
 
     Knowledge: ``Q`` (keyed by (s, a), 0 until learned), ``log_W`` (log of the Eq. 17
@@ -131,8 +130,7 @@ class _OffPolicy(Controller):
         self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
     ) -> Hashable:
         """Draw a from π' (Eq. 35 around π(s)); π(s) itself when not exploring."""
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+        actions = offered(state, actions)
         Q = self.Q
         qs = [Q.get((state, a), 0.0) for a in actions]
         pi_s = self.pi.get(state, _MISSING)
@@ -147,17 +145,8 @@ class _OffPolicy(Controller):
         self._last = LastAct(state, actions, i, probs[i], qs, i == g)
         return actions[i]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         """Store (s, a, r, π'(s, a)) for the episode's end and record the step."""
         last = self._last
         self._last = None
