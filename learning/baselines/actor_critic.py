@@ -21,7 +21,7 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController
-from learning.controller import Params, check_range, offered, register
+from learning.controller import Params, check_range, register
 from learning.ethogram import Ethogram
 
 __all__ = ["ActorCriticTD", "ActorCriticTDParams"]
@@ -59,13 +59,10 @@ class ActorCriticTD(TabularController):
         self._I = 1.0
 
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.h, state, actions)
-        actions = offered(state, actions)
-        row = self._row(self.h, state, actions, 0.0)
-        i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 13.2
-        self.V.setdefault(state, 0.0)
-        return actions[i]
+        a = self._act_softmax(self.h, state, actions, explore)  # softmax in h, Eq. 13.2
+        if explore:
+            self.V.setdefault(state, 0.0)
+        return a
 
     def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
                  pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:

@@ -21,7 +21,7 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController
-from learning.controller import Params, check_range, offered, register
+from learning.controller import Params, check_range, register
 from learning.errors import ParameterError
 from learning.ethogram import Ethogram
 
@@ -58,12 +58,7 @@ class GradientBandit(TabularController):
         self.n: dict[Hashable, int] = {}
 
     def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.H, state, actions)
-        actions = offered(state, actions)
-        row = self._row(self.H, state, actions, 0.0)
-        i = self._gibbs_act(row, state, actions)  # softmax over preferences, Eq. 2.11
-        return actions[i]
+        return self._act_softmax(self.H, state, actions, explore)  # softmax in H, Eq. 2.11
 
     def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
                  pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:

@@ -137,6 +137,17 @@ class TabularController(StepController):
         self._last = LastAct(state, actions, i, w[i] / z)
         return i
 
+    def _act_softmax(
+        self, table: dict, state: Hashable, actions: Sequence[Hashable], explore: bool
+    ) -> Hashable:
+        """``act`` for a softmax in preferences ``table[s][a]`` (0 at first): a draw from
+        pi(a) = exp h(a) / sum_b exp h(b), or the greedy action when not exploring."""
+        if not explore:
+            return self._greedy(table, state, actions)
+        actions = offered(state, actions)
+        row = self._row(table, state, actions, 0.0)
+        return actions[self._gibbs_act(row, state, actions)]
+
     def _gibbs_weights(self, row: dict, actions: tuple[Hashable, ...]) -> tuple[list[float], float]:
         """(w, z) of the last :meth:`_gibbs_act` if it was for ``actions``, else recomputed."""
         last = self._last
