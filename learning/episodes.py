@@ -11,11 +11,28 @@ import math
 
 import numpy as np
 
-__all__ = ["draw_length", "episode_lengths"]
+__all__ = ["SECTION_7", "check_order", "draw_length", "episode_lengths"]
+
+#: §7's rule, the default of both testbeds: (min, max, step) in seconds.
+SECTION_7 = (2.0, 4.0, 0.2)
+
+
+def check_order(lo: float, hi: float, *, names: tuple[str, str] = ("min", "max")) -> None:
+    """Refuse a rule whose longest episode is shorter than its shortest.
+
+    Raises:
+        ValueError: ``"<max name>: expected at least <min name> (lo) (got hi)"`` (a
+            pydantic validator turns it into a positioned problem).
+    """
+    if hi < lo:
+        raise ValueError(f"{names[1]}: expected at least {names[0]} ({lo:g}) (got {hi:g})")
 
 
 def episode_lengths(lo: float, hi: float, step: float) -> np.ndarray:
-    """The possible episode lengths lo, lo + step, ..., up to hi (§7), as float64."""
+    """The possible episode lengths lo, lo + step, ..., up to hi (§7), as float64.
+
+    Element k is ``lo + step * k`` (the same float as the scalar expression).
+    """
     n = math.floor((hi - lo) / step + 1e-9) + 1  # 1e-9: 4.0 - 2.0 is 10 steps of 0.2
     return lo + step * np.arange(n)
 

@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from learning.episodes import SECTION_7, check_order
 from learning.records import check_printable
 from vision.errors import ConfigError
 
@@ -199,15 +200,14 @@ class RewardConfig(_Section):
 class EpisodeConfig(_Section):
     """Episode lengths: uniform over min..max in steps (2-4 s in 200 ms steps, §7)."""
 
-    min_s: float = Field(2.0, ge=0.01, le=3600, description="Shortest episode (s).")
-    max_s: float = Field(4.0, ge=0.01, le=3600, description="Longest episode (s).")
-    step_s: float = Field(0.2, ge=0.01, le=3600,
+    min_s: float = Field(SECTION_7[0], ge=0.01, le=3600, description="Shortest episode (s).")
+    max_s: float = Field(SECTION_7[1], ge=0.01, le=3600, description="Longest episode (s).")
+    step_s: float = Field(SECTION_7[2], ge=0.01, le=3600,
                           description="Granularity of episode lengths (s).")
 
     @model_validator(mode="after")
     def _order(self) -> EpisodeConfig:
-        if self.max_s < self.min_s:
-            raise ValueError(f"max_s: expected max_s >= min_s (got {self.max_s} < {self.min_s})")
+        check_order(self.min_s, self.max_s, names=("min_s", "max_s"))
         return self
 
 

@@ -43,6 +43,7 @@ import numpy as np
 from gymnasium import spaces
 
 from learning import seeding
+from learning.episodes import draw_length, episode_lengths
 from vision.config import VisionConfig, parse_vision
 from vision.devices import Devices, open_devices
 from vision.draw import draw_tracking
@@ -146,8 +147,7 @@ class TrackerEnv(gymnasium.Env):
 
     def _episode_length(self) -> float:
         e = self.cfg.episode
-        n = int(math.floor((e.max_s - e.min_s) / e.step_s + 1e-9))
-        return e.min_s + e.step_s * int(self._rng_episodes.integers(n + 1))
+        return draw_length(episode_lengths(e.min_s, e.max_s, e.step_s), self._rng_episodes)  # §7
 
     # -- the decision points ----------------------------------------------------------
     def _run_to_decision(self, acted_at: float | None) -> tuple[int, float | None, bool]:

@@ -11,6 +11,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from learning.episodes import SECTION_7, check_order
 from learning.records import check_printable
 
 __all__ = [
@@ -224,15 +225,14 @@ class Bots(Section):
 class EpisodeRule(Section):
     """Episode lengths: uniform over min, min+step, ..., max (§7: [2 s, 4 s] in 200 ms)."""
 
-    min: float = Field(2.0, ge=0.001, le=1e6, description="Shortest episode (s).")
-    max: float = Field(4.0, ge=0.001, le=1e6, description="Longest episode (s).")
-    step: float = Field(0.2, ge=0.001, le=1e6, description="Granularity (s).")
+    min: float = Field(SECTION_7[0], ge=0.001, le=1e6, description="Shortest episode (s).")
+    max: float = Field(SECTION_7[1], ge=0.001, le=1e6, description="Longest episode (s).")
+    step: float = Field(SECTION_7[2], ge=0.001, le=1e6, description="Granularity (s).")
 
     @model_validator(mode="after")
     def _ordered(self) -> EpisodeRule:
         """``max`` is at least ``min``."""
-        if self.max < self.min:
-            raise ValueError(f"max: expected at least min ({self.min:g}) (got {self.max:g})")
+        check_order(self.min, self.max)
         return self
 
 

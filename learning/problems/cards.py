@@ -28,11 +28,12 @@ CARD_PROBS: dict[int, float] = {**{v: 1 / 13 for v in range(1, 10)}, 10: 4 / 13}
 _VALUES = tuple(CARD_PROBS)
 _CUM = tuple(np.cumsum(list(CARD_PROBS.values())).tolist()[:-1])  # the last bin takes the rest
 BUST = 22  # dealer outcome code for "over 21"
+DEALER_STICKS = 17  # the dealer draws until their sum reaches this
 
 
 @cache
 def _dealer_from(total: int) -> tuple[tuple[int, float], ...]:
-    if total >= 17:
+    if total >= DEALER_STICKS:
         return ((min(total, BUST), 1.0),)
     acc: dict[int, float] = {}
     for card, pc in CARD_PROBS.items():
@@ -108,7 +109,7 @@ class CardGame(Problem):
             player += _draw(rng)
             return (-1.0, "bust", True) if player > 21 else (0.0, (player, dealer), False)
         total = dealer
-        while total < 17:  # the dealer's hidden card, then hits to 17
+        while total < DEALER_STICKS:  # the dealer's hidden card, then hits to 17
             total += _draw(rng)
         if total > 21 or player > total:
             return 1.0, "end", True

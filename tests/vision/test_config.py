@@ -32,7 +32,10 @@ def test_an_empty_section_is_the_thesis_rig() -> None:
             r"vision\.servo: neutral_us: expected min_us <= neutral_us <= max_us",
         ),
         ({"servo": {"protocol": "pwm"}}, r"vision\.servo\.protocol: .*'maestro' or 'ssc'"),
-        ({"episode": {"min_s": 3, "max_s": 2}}, r"vision\.episode: max_s: expected max_s >= min_s"),
+        (
+            {"episode": {"min_s": 3, "max_s": 2}},
+            r"vision\.episode: max_s: expected at least min_s \(3\) \(got 2\)",
+        ),
         ({"rig": {"tempo": 60}}, r"vision\.rig\.tempo: Extra inputs are not permitted"),
     ],
 )
