@@ -178,7 +178,8 @@ def _check_knowledge(ctl: Controller, problem: dict, rng: np.random.Generator,
     name = type(ctl).__name__
     learned = ctl.knowledge()
     if not isinstance(learned, dict) or set(learned) != set(type(ctl).knowledge_fields):
-        raise _fail("knowledge", f"knowledge() returned keys {sorted(learned) if isinstance(learned, dict) else learned!r}, "
+        keys = sorted(learned) if isinstance(learned, dict) else learned
+        raise _fail("knowledge", f"knowledge() returned keys {keys!r}, "
                     f"not knowledge_fields {list(type(ctl).knowledge_fields)}",
                     f"list every learned attribute in `{name}.knowledge_fields`")
     try:

@@ -179,7 +179,9 @@ def read_checkpoint(path: str | Path, *, trust: bool = False) -> dict[str, Any]:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise CheckpointError(f"{path}: cannot read the checkpoint ({exc.strerror or exc})") from None
+        raise CheckpointError(
+            f"{path}: cannot read the checkpoint ({exc.strerror or exc})"
+        ) from None
     if raw[:1] == b"\x80":  # a pickle (protocol 2 and later start with PROTO)
         if not trust:
             raise CheckpointError(

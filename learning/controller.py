@@ -98,7 +98,8 @@ class Params:
             kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
             want = _SIMPLE_TYPES.get(kind)
             v = getattr(self, f.name)
-            if want is None or (isinstance(v, want) and not (isinstance(v, bool) and kind != "bool")):
+            is_bool_for_number = isinstance(v, bool) and kind != "bool"
+            if want is None or (isinstance(v, want) and not is_bool_for_number):
                 continue
             raise ParameterError(f"{f.name!r} must be {kind_article(kind)} (got {v!r})")
 
@@ -202,7 +203,9 @@ class Controller(ABC):
 
     # -- the protocol ----------------------------------------------------------------
     @abstractmethod
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         """Choose one of ``actions`` (A(s)) in ``state``.
 
         With ``explore=False`` return the greedy action of the current estimation policy,
@@ -240,7 +243,8 @@ class Controller(ABC):
         missing = set(self.knowledge_fields) - set(knowledge)
         if missing:
             raise ParameterError(
-                f"knowledge for {self.name!r} lacks {sorted(missing)} (got keys {sorted(knowledge)})"
+                f"knowledge for {self.name!r} lacks {sorted(missing)} "
+                f"(got keys {sorted(knowledge)})"
             )
         for f in self.knowledge_fields:
             setattr(self, f, _copy.deepcopy(knowledge[f]))

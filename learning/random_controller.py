@@ -30,7 +30,9 @@ class RandomController(StepController):
         super().__init__(*args, **kwargs)
         self._last: LastAct | None = None
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         actions = offered(state, actions)
         if not explore:
             return actions[0]  # no estimation policy: the first action, deterministically

@@ -137,7 +137,9 @@ def atomic_write_table(
     """
     if metadata:
         md = dict(table.schema.metadata or {})
-        md.update({str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()})
+        md.update({
+            str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()
+        })
         table = table.replace_schema_metadata(md)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")

@@ -58,7 +58,9 @@ class ActorCriticTD(TabularController):
         self.V: dict[Hashable, float] = {}
         self._I = 1.0
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         a = self._act_softmax(self.h, state, actions, explore)  # softmax in h, Eq. 13.2
         if explore:
             self.V.setdefault(state, 0.0)

@@ -57,7 +57,9 @@ class GradientBandit(TabularController):
         self.r_bar: dict[Hashable, float] = {}
         self.n: dict[Hashable, int] = {}
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         return self._act_softmax(self.H, state, actions, explore)  # softmax in H, Eq. 2.11
 
     def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,

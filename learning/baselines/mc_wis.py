@@ -71,7 +71,9 @@ class MCWeightedIS(TabularController):
         self._episode: list[tuple[Hashable, Hashable, float, float]] = []
         self._eps, self._q0 = float(self.params.epsilon), float(self.params.q0)
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         if not explore:
             return self._greedy(self.Q, state, actions)
         actions = offered(state, actions)

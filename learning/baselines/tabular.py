@@ -63,7 +63,9 @@ class TabularController(StepController):
         self._seen = {}
 
     # -- tables ----------------------------------------------------------------------
-    def _row(self, table: dict, state: Hashable, actions: tuple[Hashable, ...], init: float) -> dict:
+    def _row(
+        self, table: dict, state: Hashable, actions: tuple[Hashable, ...], init: float
+    ) -> dict:
         """``table[state]``, created (or extended by new actions) with ``init`` values."""
         row = table.get(state)
         if row is not None and self._seen.get(state) is actions:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from abc import abstractmethod
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
@@ -59,6 +60,18 @@ class _TDControl(TabularController):
         self._soft = p.exploration == "softmax"
         self._eps, self._tau = float(p.epsilon), float(p.tau)
 
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
+        """Greedy in Q when not exploring; else :meth:`_explore` (the method's own draw)."""
+        if not explore:
+            return self._greedy(self.Q, state, actions)
+        return self._explore(state, offered(state, actions))
+
+    @abstractmethod
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
+        """Draw from the exploring policy over A(s) (``actions``, non-empty)."""
+
     def _select(self, state: Hashable, actions: tuple[Hashable, ...]) -> tuple[Hashable, dict]:
         row = self._row(self.Q, state, actions, self._q0)
         if self._soft:
@@ -96,10 +109,7 @@ class QLearning(_TDControl):
 
     name = "q_learning"
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.Q, state, actions)
-        actions = offered(state, actions)
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
         return self._select(state, actions)[0]
 
     def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
@@ -133,17 +143,16 @@ class Sarsa(_TDControl):
         super().__init__(*args, **kwargs)
         self._pending: tuple[Hashable, Hashable, float, Hashable] | None = None
 
-    def _update(self, pending: tuple[Hashable, Hashable, float, Hashable], target_next: float) -> None:
+    def _update(
+        self, pending: tuple[Hashable, Hashable, float, Hashable], target_next: float
+    ) -> None:
         s, a, r, _ = pending
         row = self.Q[s]
         q = row[a]
         row[a] = q + self._alpha * (r + self._gamma * target_next - q)  # Eq. 6.7
         self._pending = None
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.Q, state, actions)
-        actions = offered(state, actions)
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
         if self._pending is not None and self._pending[3] != state:
             self._flush(self._pending)
         a, row = self._select(state, actions)

@@ -47,8 +47,8 @@ class AC(PreferenceController):
     """Actor-critic (Alg. 4).
 
     Knowledge: ``p`` (preferences), ``V`` (critic, mean immediate reward per state) and
-    ``count`` (Count(s)).  Ethogram: ``p`` the preferences at decision time (``record_p``), ``q`` NaN (no
-    action-value estimate), ``r_ref`` NaN (no reference reward).
+    ``count`` (Count(s)).  Ethogram: ``p`` the preferences at decision time (``record_p``),
+    ``q`` NaN (no action-value estimate), ``r_ref`` NaN (no reference reward).
     """
 
     name = "ac"

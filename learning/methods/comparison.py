@@ -52,8 +52,8 @@ class IRC(PreferenceController):
     """Incremental reinforcement comparison (Alg. 2).
 
     Knowledge: ``p`` (preferences keyed by (s, a)) and ``r_bar`` (the reference reward).
-    Ethogram: ``p`` the preferences of A(s) at decision time (``record_p``), ``q`` NaN, ``r_ref`` the r̄ the
-    step's update compared with (before Eq. 23 moves it).
+    Ethogram: ``p`` the preferences of A(s) at decision time (``record_p``), ``q`` NaN,
+    ``r_ref`` the r̄ the step's update compared with (before Eq. 23 moves it).
     """
 
     name = "irc"

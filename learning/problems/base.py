@@ -192,8 +192,8 @@ class Problem(ABC):
         npairs = len(m["pair_state"])
         counts = np.diff(np.r_[m["starts"], npairs])
         for _ in range(self.horizon):
-            q = np.bincount(m["o_pair"], weights=expected_r + self.gamma * m["o_prob"] * v[m["o_next"]],
-                            minlength=npairs)
+            backup = expected_r + self.gamma * m["o_prob"] * v[m["o_next"]]
+            q = np.bincount(m["o_pair"], weights=backup, minlength=npairs)
             if choose == "max":
                 v[:n] = np.maximum.reduceat(q, m["starts"])
             elif choose == "mean":
@@ -210,7 +210,9 @@ class Problem(ABC):
     def _optimum(self) -> float:
         return self._backward("max")
 
-    def policy_return(self, policy: Mapping[Hashable, Hashable] | Callable[[Hashable], Hashable]) -> float:
+    def policy_return(
+        self, policy: Mapping[Hashable, Hashable] | Callable[[Hashable], Hashable]
+    ) -> float:
         """J of the stationary deterministic ``policy`` (a mapping or a function of the state)."""
         pick = policy.__getitem__ if isinstance(policy, Mapping) else policy
         m = self._arrays

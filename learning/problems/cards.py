@@ -87,7 +87,8 @@ class CardGame(Problem):
     def transitions(self, state: Any, action: Any) -> Sequence[Transition]:
         player, dealer = state
         if action == "stick":
-            return tuple((p, r, "end", True) for r, p in self._stick_outcomes(player, dealer).items())
+            outcomes = self._stick_outcomes(player, dealer)
+            return tuple((p, r, "end", True) for r, p in outcomes.items())
         out: list[Transition] = []
         bust = 0.0
         for card, pc in CARD_PROBS.items():

@@ -197,8 +197,9 @@ def summarise(trials: Iterable[Trial]) -> pd.DataFrame:
     """One row per (problem, method): final greedy return across seeds and its 95% interval.
 
     Columns: problem, method, seeds, episodes, mean, ci95 (half-width, Student t), optimum,
-    random, myopic (J of the best immediate-reward policy, :meth:`Problem.myopic_return`), score (0 = uniform random policy, 1 = optimum), at_optimum and within_5pct
-    (seeds whose final greedy return is optimal up to 1e-9, or within 5% of |optimum|),
+    random, myopic (J of the best immediate-reward policy, :meth:`Problem.myopic_return`),
+    score (0 = uniform random policy, 1 = optimum), at_optimum and within_5pct (seeds
+    whose final greedy return is optimal up to 1e-9, or within 5% of |optimum|),
     decisions_per_s (training loop), errors.
     """
     by: dict[tuple[str, str], list[Trial]] = {}

@@ -46,7 +46,8 @@ class RandomMDP(Problem):
         horizon: int = 50,
         seed: int = 0,
     ) -> None:
-        for label, v in (("n_states", n_states), ("n_actions", n_actions), ("branching", branching)):
+        counts = (("n_states", n_states), ("n_actions", n_actions), ("branching", branching))
+        for label, v in counts:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ParameterError(f"{label!r} must be an integer >= 1 (got {v!r})")
         self.n_states, self.n_actions = int(n_states), int(n_actions)
