@@ -252,11 +252,13 @@ class Controller(ABC):
     def copy(self, *, rng: np.random.Generator | None = None, agent: Hashable | None = None):
         """A new controller of the same method and parameters that knows what this one knows.
 
-        The copy starts a fresh ethogram; it draws from ``rng`` (a fresh stream spawned
-        from this controller's generator when not given) so the two never share a stream.
+        The copy starts a fresh ethogram; it draws from ``rng``, when not given a new stream
+        spawned from this controller's generator (``Generator.spawn``,
+        :func:`learning.seeding.spawn_from`): the two never share a stream, and this
+        controller's own draws are not moved.
         """
         if rng is None:
-            rng = np.random.default_rng(self.rng.bit_generator.random_raw(2))
+            rng = seeding.spawn_from(self.rng)
         other = type(self)(
             self.params,
             rng=rng,

@@ -19,6 +19,8 @@ tracker and the Gymnasium tracker env (``rig``, ``episodes``, ``controller``); t
 learning problems and the sweep's problem kind (``controller``, ``problem``).  Adding a
 name at the end of a list never shifts the streams before it.
 
+A controller copied with :meth:`learning.Controller.copy` draws from a stream spawned from
+its original's generator (:func:`spawn_from`): the original's own draws are untouched.
 A controller built with neither ``seed`` nor ``rng`` draws from fresh OS
 entropy and says so once, with an :class:`UnseededWarning` (:func:`unseeded`); that is
 the only place that happens.
@@ -40,6 +42,7 @@ __all__ = [
     "generators",
     "keyed",
     "sequences",
+    "spawn_from",
     "spawn_keys",
     "streams",
     "unseeded",
@@ -99,6 +102,16 @@ def keyed(seed: int, *key: int) -> np.random.Generator:
     sampler (the env's seed and the swarm id): the same key gives the same stream.
     """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, *key])))
+
+
+def spawn_from(rng: np.random.Generator) -> np.random.Generator:
+    """A new, independent stream spawned from ``rng`` (``Generator.spawn``).
+
+    ``rng``'s own sequence of draws is unchanged; only its seed sequence counts one more
+    child (spawn key: ``rng``'s key + (k,) for its k-th spawn).  Used by
+    :meth:`learning.Controller.copy`.
+    """
+    return rng.spawn(1)[0]
 
 
 def unseeded(who: str) -> np.random.Generator:

@@ -58,3 +58,14 @@ def test_a_controller_without_a_seed_warns_from_the_callers_line():
         warnings.simplefilter("error")
         learning.make("irc", seed=1)
         learning.make("irc", rng=np.random.default_rng(1))
+
+
+def test_copy_spawns_its_stream_and_leaves_the_originals_draws_alone():
+    """copy() without rng spawns from the original's generator; the original draws on as
+    if it had never been copied, and two copies draw differently."""
+    ctl, twin = learning.make("irc", seed=3), learning.make("irc", seed=3)
+    first, second = ctl.copy(), ctl.copy()
+    assert ctl.rng.random(4).tolist() == twin.rng.random(4).tolist()
+    assert first.rng.bit_generator.seed_seq.spawn_key == (0,)
+    assert second.rng.bit_generator.seed_seq.spawn_key == (1,)
+    assert first.rng.random() != second.rng.random()
