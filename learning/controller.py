@@ -40,6 +40,7 @@ __all__ = [
     "make",
     "method_names",
     "method_reference",
+    "no_action",
     "offered",
     "param_names",
     "params_for",
@@ -311,15 +312,20 @@ class Controller(ABC):
         return ctl
 
 
+def no_action(state: Hashable) -> NoActionError:
+    """The error of an ``act`` offered no action in ``state`` (A(s) empty)."""
+    return NoActionError(f"no actions available in state {state!r}")
+
+
 def offered(state: Hashable, actions: Sequence[Hashable]) -> tuple[Hashable, ...]:
     """A(s) as a tuple (``actions`` itself when it is one), for ``act``.
 
     Raises:
-        NoActionError: A(s) is empty.
+        NoActionError: A(s) is empty (:func:`no_action`).
     """
     actions = actions if type(actions) is tuple else tuple(actions)
     if not actions:
-        raise NoActionError(f"no actions available in state {state!r}")
+        raise no_action(state)
     return actions
 
 

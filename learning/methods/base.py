@@ -11,7 +11,7 @@ import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any, ClassVar
 
-from learning.controller import LastAct, Params, StepController, check_range, offered, recall
+from learning.controller import LastAct, Params, StepController, check_range, no_action, recall
 from learning.errors import NoActionError, ParameterError
 from learning.ethogram import Ethogram
 from learning.policies import UniformStream, argmax, sample_softmax
@@ -153,8 +153,9 @@ class PreferenceController(StepController):
     ) -> Hashable:
         """Draw a from π(s, ·), the softmax of p(s, ·) (Eq. 24); greedy when not exploring."""
         p = self.p
-        actions = offered(state, actions)
         prefs = [p.get((state, a), 0.0) for a in actions]
+        if not prefs:
+            raise no_action(state)
         if not explore:
             return actions[argmax(prefs)]
         i = sample_softmax(prefs, self._u())  # Eq. 24

@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from learning.controller import LastAct, Params, StepController, offered, recall, register
+from learning.controller import LastAct, Params, StepController, no_action, recall, register
 from learning.ethogram import Ethogram
 from learning.methods.base import (
     DEFAULT_ATTRIBUTES,
@@ -130,7 +130,8 @@ class _OffPolicy(StepController):
         self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
     ) -> Hashable:
         """Draw a from π' (Eq. 35 around π(s)); π(s) itself when not exploring."""
-        actions = offered(state, actions)
+        if not actions:
+            raise no_action(state)
         Q = self.Q
         qs = [Q.get((state, a), 0.0) for a in actions]
         pi_s = self.pi.get(state, _MISSING)
