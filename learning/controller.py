@@ -253,10 +253,10 @@ class Controller(ABC):
     def copy(self, *, rng: np.random.Generator | None = None, agent: Hashable | None = None):
         """A new controller of the same method and parameters that knows what this one knows.
 
-        The copy starts a fresh ethogram; it draws from ``rng``, when not given a new stream
-        spawned from this controller's generator (``Generator.spawn``,
+        The copy starts a fresh ethogram.  It draws from ``rng`` or, when none is given,
+        from a new stream spawned from this controller's generator (``Generator.spawn``,
         :func:`learning.seeding.spawn_from`): the two never share a stream, and this
-        controller's own draws are not moved.
+        controller's own draws do not move.
         """
         if rng is None:
             rng = seeding.spawn_from(self.rng)
