@@ -7,6 +7,7 @@ import os
 
 import gymnasium
 import numpy as np
+import pandas as pd
 import pytest
 import simpy.rt
 from gymnasium.utils.env_checker import check_env
@@ -141,3 +142,59 @@ def test_real_camera_and_servo() -> None:
         assert e.render().ndim == 3
     finally:
         e.close()
+
+
+def _tracker_and_env_runs(tmp_path, cfg: dict, seed: int, duration: float):
+    """The tracker's decision steps, and the env's, driven by the same controller stream.
+
+    Each is a list of (t of the action, Alg. 1 state, action index, reward) for every
+    action whose reward came, plus the (t, reward) of every reward in arrival order.
+    """
+    import learning
+    from vision.tracker import Tracker
+
+    tr = Tracker(cfg, tmp_path, seed=seed, faster_than_real_time=True)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = tr.rng_ctl.bit_generator.state  # the tracker's controller draws
+    tr.run(duration)
+    df = pd.concat(pd.read_parquet(p) for p in sorted((tmp_path / "ethograms").glob("*.parquet")))
+    steps = df[df["d"] == 1][["t", "s", "a", "r"]].astype(object).to_numpy().tolist()
+    index = {a: i for i, a in enumerate(cfg["actions_deg"])}
+    tracker = ([(t, s, index[a], r) for t, s, a, r in steps], tr.rewards)
+
+    env = TrackerEnv(config=cfg)
+    ctl = learning.make(cfg["method"], rng=rng)
+    last_tick = (int(duration * 30 + 1e-9) - 1) / 30  # the tracker's last frame
+    steps, rewards = [], []
+    s, info = env.reset(seed=seed)
+    try:
+        while info["t"] <= last_tick + 1e-9:
+            t, s0 = info["t"], int(s)
+            a = int(ctl.act(s0, range(len(env.actions)))) if s0 != env.LOST else 0
+            s, r, _, truncated, info = env.step(a)
+            if truncated:  # the action left without a reward at the boundary is dropped
+                s, info = env.reset()
+            elif s0 != env.LOST and info["t"] <= last_tick + 1e-9:
+                steps.append((t, s0, a, r))
+                rewards.append((info["t"], r))
+    finally:
+        env.close()
+    return tracker, (steps, rewards)
+
+
+@pytest.mark.parametrize(
+    ("cfg", "seed"),
+    [
+        ({"method": "random", "actions_deg": [0, 1, 2, 4, 8]}, 2),
+        ({"method": "random", "actions_deg": [0, 2, 10, 25],
+          "reward": {"lost_penalty": 0.5, "lost_after_s": 0.3}}, 3),
+    ],
+)
+def test_env_and_tracker_take_the_same_decision_steps(tmp_path, cfg, seed) -> None:
+    """Same seed, same actions: the env's states, rewards and times are the tracker's own
+    (Alg. 1, Eq. 21, §14's lost penalty, searches and the §7 episodes), step by step."""
+    (t_steps, t_rewards), (e_steps, e_rewards) = _tracker_and_env_runs(tmp_path, cfg, seed, 20)
+    assert len(t_steps) > 50 and e_steps == t_steps
+    assert e_rewards == t_rewards
+    if "reward" in cfg:  # the target was lost, and found again, several times
+        assert sum(r == -0.5 for _, r in t_rewards) >= 3
