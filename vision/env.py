@@ -168,24 +168,25 @@ class TrackerEnv(gymnasium.Env):
                 self._xs.clear()  # the next decision needs fresh frames from a still camera
                 self._last_decision = now
                 return self._s, reward(self._x, self.W, rc.kind, rc.k), False  # Eq. 21
-            if (
+            lost = (
                 not m.seen
                 and not m.camera_moving
                 and acted_at is not None
                 and rc.lost_penalty is not None
                 and now - max(acted_at, self._last_seen) >= rc.lost_after_s
-            ):
-                self._x, self._dir = math.nan, 0
-                return self.LOST, -rc.lost_penalty, False  # §14: the target was lost
+            )
             if (
                 not m.camera_moving
                 and now - self._last_decision >= rc.search_after_s
                 and d.servo.angle != 0.0
-            ):
+            ):  # on the frame the target is lost too, as the tracker does
                 d.servo.neutral()  # look where the target was first found
                 d.sync()
                 self._last_decision = now
                 self._xs.clear()
+            if lost:
+                self._x, self._dir = math.nan, 0
+                return self.LOST, -rc.lost_penalty, False  # §14: the target was lost
 
     # -- Gymnasium ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -188,6 +188,9 @@ def _tracker_and_env_runs(tmp_path, cfg: dict, seed: int, duration: float):
         ({"method": "random", "actions_deg": [0, 1, 2, 4, 8]}, 2),
         ({"method": "random", "actions_deg": [0, 2, 10, 25],
           "reward": {"lost_penalty": 0.5, "lost_after_s": 0.3}}, 3),
+        # here the camera looks back to the centre on the very frame the target is lost
+        ({"method": "random", "actions_deg": [0, 3, 40],
+          "reward": {"lost_penalty": 0.5, "lost_after_s": 0.3, "search_after_s": 0.5}}, 3),
     ],
 )
 def test_env_and_tracker_take_the_same_decision_steps(tmp_path, cfg, seed) -> None:
