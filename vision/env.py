@@ -43,11 +43,10 @@ import numpy as np
 from gymnasium import spaces
 
 from vision.config import VisionConfig, parse_vision
+from vision.decisions import Decision, DecisionPoints, Frame
 from vision.devices import Devices, open_devices
 from vision.draw import draw_tracking
 from vision.errors import ConfigError, VisionError
-from vision.motion import direction
-from vision.state import reward, state
 
 __all__ = ["ENV_ID", "TrackerEnv"]
 
@@ -105,19 +104,17 @@ class TrackerEnv(gymnasium.Env):
         if self._dev is not None:
             self._close_devices()
         rig_ss, ep_ss, _ = np.random.SeedSequence(seed).spawn(3)
-        self._rng_episodes = np.random.default_rng(ep_ss)
-        self._dev = open_devices(
+        self._dev = d = open_devices(
             self.cfg, faster_than_real_time=self.ftrt, rng=np.random.default_rng(rig_ss)
         )
-        d = self._dev
+        self._points = DecisionPoints(self.cfg, d, np.random.default_rng(ep_ss))
         self._period = 1.0 / d.camera.fps
         self._prev = d.camera.read(d.env.now)
         self._frame = self._prev
-        self._xs: list[float] = []
         self._m = None
+        self._decision: Decision | None = None  # the decision point the next action acts on
         self._dir = 0
         self._x = math.nan
-        self._last_seen = self._last_decision = d.env.now
         self._episode = -1
         if not self.ftrt:
             d.env.sync()
@@ -130,7 +127,7 @@ class TrackerEnv(gymnasium.Env):
             pass
         d.close()
 
-    def _tick(self) -> None:
+    def _tick(self) -> Frame:
         """One frame: wait for it (simulated or wall clock), measure motion (Eq. 19-20)."""
         d = self._dev
         env = d.env
@@ -138,55 +135,23 @@ class TrackerEnv(gymnasium.Env):
         frame = d.camera.read(env.now)
         self._m = m = d.detector.measure(self._prev, frame)
         self._prev = self._frame = frame
-        if m.seen:
-            self._xs.append(m.x_bar)
-            self._last_seen = env.now
-        else:
-            self._xs.clear()
-
-    def _episode_length(self) -> float:
-        e = self.cfg.episode
-        n = int(math.floor((e.max_s - e.min_s) / e.step_s + 1e-9))
-        return e.min_s + e.step_s * int(self._rng_episodes.integers(n + 1))
+        return self._points.frame(env.now, m)
 
     # -- the decision points ----------------------------------------------------------
-    def _run_to_decision(self, acted_at: float | None) -> tuple[int, float | None, bool]:
+    def _run_to_decision(self) -> tuple[int, float | None, bool]:
         """Frames until a decision point, the target lost, or the episode's end:
         (state, reward or None, episode over)."""
-        c, d = self.cfg, self._dev
-        rc = c.reward
         while True:
-            if d.env.now >= self._episode_end - 1e-9:
+            if self._points.episode_over(self._dev.env.now):
                 return self.LOST if math.isnan(self._x) else self._s, None, True
-            self._tick()
-            now, m = d.env.now, self._m
-            if len(self._xs) >= 2:
-                x_ab, x_bc = self._xs[-2], self._xs[-1]
-                self._dir = direction(x_ab, x_bc)  # §9: three consecutive frames
-                self._x = min(max(x_bc, 0.0), self.W - 1.0)
-                self._s = state(self._x, self.W, self._dir)  # Alg. 1
-                self._xs.clear()  # the next decision needs fresh frames from a still camera
-                self._last_decision = now
-                return self._s, reward(self._x, self.W, rc.kind, rc.k), False  # Eq. 21
-            lost = (
-                not m.seen
-                and not m.camera_moving
-                and acted_at is not None
-                and rc.lost_penalty is not None
-                and now - max(acted_at, self._last_seen) >= rc.lost_after_s
-            )
-            if (
-                not m.camera_moving
-                and now - self._last_decision >= rc.search_after_s
-                and d.servo.angle != 0.0
-            ):  # on the frame the target is lost too, as the tracker does
-                d.servo.neutral()  # look where the target was first found
-                d.sync()
-                self._last_decision = now
-                self._xs.clear()
-            if lost:
-                self._x, self._dir = math.nan, 0
-                return self.LOST, -rc.lost_penalty, False  # §14: the target was lost
+            f = self._tick()
+            if f.decision is not None:
+                self._decision = d = f.decision
+                self._dir, self._x, self._s = d.direction, d.x, d.s
+                return d.s, d.r, False  # Alg. 1 state, Eq. 21 reward
+            if f.lost is not None:
+                self._decision, self._x, self._dir = None, math.nan, 0
+                return self.LOST, -self.cfg.reward.lost_penalty, False  # §14: target lost
 
     # -- Gymnasium ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -195,10 +160,9 @@ class TrackerEnv(gymnasium.Env):
         if seed is not None or self._dev is None:
             self._open(0 if seed is None else int(seed))
         self._episode += 1
-        self._episode_end = self._dev.env.now + self._episode_length()
-        self._x, self._dir, self._s = math.nan, 0, self.LOST
-        self._acted_at: float | None = None
-        s, _, _ = self._run_to_decision(None)
+        self._points.start_episode(self._dev.env.now)
+        self._decision, self._x, self._dir, self._s = None, math.nan, 0, self.LOST
+        s, _, _ = self._run_to_decision()
         return np.int64(s), self._info(lost=False)
 
     def step(self, action: Any):
@@ -211,13 +175,10 @@ class TrackerEnv(gymnasium.Env):
                 [f"action must be an index 0-{len(self.actions) - 1} into actions_deg"
                  f" {list(self.actions)} (got {action!r})"]
             )
-        d = self._dev
-        acted_at = None
-        if self._dir and not math.isnan(self._x):
-            d.servo.set_angle(d.servo.angle + d.sign * self._dir * self.actions[int(action)])
-            d.sync()
-            acted_at = d.env.now
-        s, r, over = self._run_to_decision(acted_at)
+        if self._decision is not None:  # no target: nothing to pan toward
+            i = int(action)
+            self._points.act(self._decision, i, self.actions[i], self._dev.env.now)
+        s, r, over = self._run_to_decision()
         lost = s == self.LOST and r is not None
         return np.int64(s), float(r or 0.0), False, over, self._info(lost=lost)
 

@@ -33,17 +33,16 @@ import simpy
 import simpy.rt
 
 import learning
-from learning.episodes import draw_length, episode_lengths
 from learning.records import Manifest, write_ethogram
 from vision.cameras import Camera
 from vision.config import VisionConfig, parse_vision
+from vision.decisions import Decision, DecisionPoints
 from vision.devices import open_devices
 from vision.emulator import EmulatedController
 from vision.errors import ServoError, VisionError
-from vision.motion import direction
 from vision.recording import TrackerRecorder
 from vision.servo import Servo
-from vision.state import LOST, reward, state
+from vision.state import LOST, linear_reward
 
 __all__ = ["Tracker", "run_tracker"]
 
@@ -180,17 +179,14 @@ class Tracker:
         c = self.cfg
         d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
         self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
-        self.sign, self.W, self.detector = d.sign, d.W, d.detector
+        self.W, self.detector = d.W, d.detector
+        self.points = DecisionPoints(c, d, self.rng_episodes)
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
         if self.record is not None:
             self.recorder = TrackerRecorder(self.record, self.camera.fps, self.W,
                                             c.camera.height)
         # Whole-degree steps are int labels (int64 in the ethogram); others are written as text.
         self.actions = tuple(int(a) if float(a).is_integer() else float(a) for a in c.actions_deg)
-
-    def _sync(self) -> None:
-        if self.emulator is not None:
-            self.emulator.drain()
 
     def _scheduler(self) -> str:
         """Ask for SCHED_FIFO (threads started later inherit it); where refused, nice -10;
@@ -211,129 +207,107 @@ class Tracker:
         _log.warning("tracker: real-time loop runs with the %s", msg)
         return msg
 
-    def _episode_length(self) -> float:
-        e = self.cfg.episode
-        return draw_length(episode_lengths(e.min_s, e.max_s, e.step_s), self.rng_episodes)  # §7
-
     # -- the loop -------------------------------------------------------------------------
     def _loop(self, env: simpy.Environment, duration: float, writer: _Writer):
-        c, cam, ctl, servo = self.cfg, self.camera, self.ctl, self.servo
+        """Frame ticks at the camera's rate until ``duration``; each finished episode to
+        ``writer``."""
+        cam, rt = self.camera, not self.ftrt
         period = 1.0 / cam.fps
         n_ticks = int(math.floor(duration * cam.fps + 1e-9))
-        rt = not self.ftrt
-        W = self.W
-        kind, k = c.reward.kind, c.reward.k
-        penalty, lost_after, search_after = (
-            c.reward.lost_penalty,
-            c.reward.lost_after_s,
-            c.reward.search_after_s,
-        )
-        disconnect_at = c.servo.disconnect_after_s if self.emulator else None
-        prev = cam.read(env.now)
+        self._disconnect_at = self.cfg.servo.disconnect_after_s if self.emulator else None
+        self._prev = cam.read(env.now)
         self.counts["frames"] += 1
-        xs: list[float] = []  # centroids of consecutive still-camera motion measurements
-        pending: tuple[int, float, float] | None = None  # (s, a, t) awaiting its reward
-        last_seen = last_decision = env.now
-        episode_end = env.now + self._episode_length()
+        self.points.start_episode(env.now)
         next_progress = 0.0
         if rt:  # preallocated: the loop allocates nothing that the collector must chase
             self.lateness = np.zeros(max(n_ticks, 1))
-            late = self.lateness
             if hasattr(cam, "reuse_frames"):
                 cam.reuse_frames = True  # the loop keeps only the previous frame
         for _tick in range(1, n_ticks):
             yield env.timeout(period)
             now = env.now
-            if rt:
-                due = env.real_start + (now - env.env_start)
-                late[self._n_late] = time.monotonic() - due
-                self._n_late += 1
+            due = self._note_lateness(env) if rt else 0.0
             if self.stop is not None and self.stop.is_set():
                 raise KeyboardInterrupt
-            if disconnect_at is not None and now >= disconnect_at:
-                self.emulator.disconnect()
-                disconnect_at = None
-            frame = cam.read(now)
-            m = self.detector.measure(prev, frame)
-            prev = frame
-            self.counts["frames"] += 1
-            truth = cam.truth()
-            if truth is not None:
-                tx = truth[0]
-                inside = 0 <= tx < W
-                self.truth_in_view += inside
-                self.truth_rewards.append(
-                    max(0.0, 1.0 - abs(tx - W / 2) / (W / 2)) if inside else 0.0
-                )
-            if m.camera_moving:
-                self.counts["camera_moving_frames"] += 1
-            if m.seen:
-                self.counts["motion_frames"] += 1
-                xs.append(m.x_bar)
-                last_seen = now
-            else:
-                xs.clear()
-                if not m.camera_moving:
-                    if (
-                        pending is not None
-                        and penalty is not None
-                        and now - max(pending[2], last_seen) >= lost_after
-                    ):
-                        # §14: punish the action after which the target was lost.
-                        ctl.observe(pending[0], pending[1], -penalty, LOST, t=pending[2])
-                        self.rewards.append((now, -penalty))
-                        self.counts["lost"] += 1
-                        pending = None
-            if self.recorder is not None:
-                self.recorder.add(frame, self.detector.j3(), m,
-                                  direction(xs[-2], xs[-1]) if len(xs) >= 2 else None, servo.angle)
-            if len(xs) >= 2:
-                x_ab, x_bc = xs[-2], xs[-1]
-                dirn = direction(x_ab, x_bc)  # §9: three consecutive frames
-                x = min(max(x_bc, 0.0), W - 1.0)
-                s = state(x, W, dirn)  # Alg. 1
-                r = reward(x, W, kind, k)  # Eq. 21 (or the exponential remedy)
-                if pending is not None:
-                    ctl.observe(
-                        pending[0],
-                        pending[1],
-                        r,
-                        s,
-                        t=pending[2],
-                        extra={"x_bar": x, "pan": servo.angle},
-                    )
-                    self.rewards.append((now, r))
-                a = ctl.act(s, self.actions)
-                servo.set_angle(servo.angle + self.sign * dirn * a)
-                self._sync()
-                pending = (s, a, now)
-                self.counts["decisions"] += 1
-                last_decision = now
-                xs.clear()  # the next decision needs fresh frames from a still camera
-            elif not m.camera_moving and now - last_decision >= search_after and servo.angle != 0.0:
-                # Search: nothing to track for a while (the target out of view, or only its
-                # edge peeking in): look where the target was first found.
-                servo.neutral()
-                self._sync()
-                self.counts["searches"] += 1
-                last_decision = now
-                xs.clear()
-            if now >= episode_end - 1e-9:
-                writer.put(self.counts["episodes"], ctl.end_episode())
-                self.counts["episodes"] += 1
-                pending = None  # an action left without its reward at the boundary is dropped
-                episode_end = now + self._episode_length()
-                if rt:
-                    gc.collect()  # between episodes; the collector is off inside them
+            self._inject_fault(now)
+            self._on_frame(now)
+            if self.points.episode_over(now):
+                self._end_episode(now, writer)
             if self.progress is not None and now >= next_progress:
                 self.progress(self._progress(now, duration))
                 next_progress = now + 0.5
             if rt and time.monotonic() > due + period:
                 self.missed += 1
         # The run's end closes the last episode (a fault leaves it unwritten).
-        if len(ctl.ethogram):
-            writer.put(self.counts["episodes"], ctl.end_episode())
+        if len(self.ctl.ethogram):
+            writer.put(self.counts["episodes"], self.ctl.end_episode())
             self.counts["episodes"] += 1
+
+    def _note_lateness(self, env: simpy.rt.RealtimeEnvironment) -> float:
+        """Record how late this tick woke (wall clock); return when it was due."""
+        due = env.real_start + (env.now - env.env_start)
+        self.lateness[self._n_late] = time.monotonic() - due
+        self._n_late += 1
+        return due
+
+    def _inject_fault(self, now: float) -> None:
+        if self._disconnect_at is not None and now >= self._disconnect_at:
+            self.emulator.disconnect()
+            self._disconnect_at = None
+
+    def _on_frame(self, now: float) -> None:
+        """One frame: measure motion (Eq. 19-20), then act on what the frame brought."""
+        frame = self.camera.read(now)
+        m = self.detector.measure(self._prev, frame)
+        self._prev = frame
+        self.counts["frames"] += 1
+        self._watch_truth()
+        if m.camera_moving:
+            self.counts["camera_moving_frames"] += 1
+        if m.seen:
+            self.counts["motion_frames"] += 1
+        angle = self.servo.angle  # before this frame's pan or search
+        f = self.points.frame(now, m)
+        if f.lost is not None:  # §14: punish the action after which the target was lost
+            penalty = self.cfg.reward.lost_penalty
+            self.ctl.observe(f.lost.s, f.lost.a, -penalty, LOST, t=f.lost.t)
+            self.rewards.append((now, -penalty))
+            self.counts["lost"] += 1
+        if self.recorder is not None:
+            dirn = None if f.decision is None else f.decision.direction
+            self.recorder.add(frame, self.detector.j3(), m, dirn, angle)
+        if f.decision is not None:
+            self._decide(now, f.decision)
+        elif f.searched:
+            self.counts["searches"] += 1
+
+    def _watch_truth(self) -> None:
+        """The synthetic rig's true target position: in view, and its Eq. 21 reward."""
+        truth = self.camera.truth()
+        if truth is None:
+            return
+        tx, W = truth[0], self.W
+        inside = 0 <= tx < W
+        self.truth_in_view += inside
+        self.truth_rewards.append(max(0.0, linear_reward(tx, W)) if inside else 0.0)  # Eq. 21
+
+    def _decide(self, now: float, d: Decision) -> None:
+        """A decision point: the previous action learns its reward; the next pan step."""
+        if d.rewarded is not None:
+            p = d.rewarded
+            extra = {"x_bar": d.x, "pan": self.servo.angle}
+            self.ctl.observe(p.s, p.a, d.r, d.s, t=p.t, extra=extra)
+            self.rewards.append((now, d.r))
+        a = self.ctl.act(d.s, self.actions)
+        self.points.act(d, a, a, now)
+        self.counts["decisions"] += 1
+
+    def _end_episode(self, now: float, writer: _Writer) -> None:
+        writer.put(self.counts["episodes"], self.ctl.end_episode())
+        self.counts["episodes"] += 1
+        self.points.start_episode(now)
+        if not self.ftrt:
+            gc.collect()  # between episodes; the collector is off inside them
 
     def _progress(self, now: float, duration: float) -> dict[str, Any]:
         rs = [r for _, r in self.rewards]
