@@ -7,20 +7,21 @@ motion detector.  The tracker (:mod:`vision.tracker`) and the Gymnasium env
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import simpy
 import simpy.rt
 
 from vision.cameras import Camera, open_camera, parse_source
-from vision.config import VisionConfig
+from vision.config import ServoConfig, VisionConfig
 from vision.emulator import EmulatedController
 from vision.errors import CameraError, VisionError
 from vision.motion import MotionDetector
 from vision.rig import RigSpec
 from vision.servo import Servo, ServoSpec, open_servo
 
-__all__ = ["Devices", "open_devices"]
+__all__ = ["Devices", "check_simulated_time", "open_devices"]
 
 
 @dataclasses.dataclass
@@ -67,78 +68,20 @@ def open_devices(cfg: VisionConfig, *, faster_than_real_time: bool,
         VisionError: faster than real time with a real camera or servo; a camera or
             servo that cannot be opened.
     """
-    c = cfg
-    kind, _ = parse_source(c.camera.source)
-    if faster_than_real_time and (kind == "device" or c.servo.port != "emulated"):
-        raise VisionError(
-            "--faster-than-real-time needs a synthetic or file camera and the emulated servo "
-            f"(got camera {c.camera.source!r}, servo {c.servo.port!r})"
-        )
+    check_simulated_time(cfg, faster_than_real_time)
     env = simpy.Environment() if faster_than_real_time else simpy.rt.RealtimeEnvironment(
         strict=False)
-    spec = ServoSpec(
-        neutral_us=c.servo.neutral_us,
-        us_per_degree=c.servo.us_per_degree,
-        min_us=c.servo.min_us,
-        max_us=c.servo.max_us,
-    )
+    spec = _servo_spec(cfg.servo)
     opened: list = []
     try:
-        emulator = None
-        port = c.servo.port
-        if port == "emulated":
-            emulator = EmulatedController(
-                spec, servo_speed_dps=c.servo.servo_speed_dps, clock=lambda: env.now
-            )
-            opened.append(emulator)
-            port = emulator.port
-        beat = {"heartbeat_s": c.servo.heartbeat_s} if c.servo.protocol == "maestro" else {}
-        servo = open_servo(
-            port, c.servo.protocol, spec, channel=c.servo.channel, baudrate=c.servo.baudrate,
-            **beat,
-        )
-        opened.append(servo)
-        if c.servo.protocol == "maestro" and c.servo.maestro_speed:
-            servo.set_speed(c.servo.maestro_speed)
-        servo.neutral()
-        if emulator is not None:
-            emulator.drain()
-        if beat:  # a frozen or absent Maestro is found before the run starts
-            servo.check_responds()
-        sign = -1.0 if c.servo.invert else 1.0
+        servo, emulator = _open_servo(cfg.servo, spec, env, opened)
+        sign = -1.0 if cfg.servo.invert else 1.0
         pan = (
-            (lambda t: sign * emulator.angle_at(t, c.servo.channel))
+            (lambda t: sign * emulator.angle_at(t, cfg.servo.channel))
             if emulator
             else (lambda t: sign * servo.angle)
         )
-        rig = RigSpec(
-            width=c.camera.width,
-            height=c.camera.height,
-            fov_deg=c.rig.fov_deg,
-            pan_range_deg=max(abs(spec.min_deg), abs(spec.max_deg)),
-            tempo_bpm=c.rig.tempo_bpm,
-            swing_deg=c.rig.swing_deg,
-            arm_deg=c.rig.arm_deg,
-            pivot_deg=c.rig.pivot_deg,
-            pivot_below_px=c.rig.pivot_below_px,
-            disc_radius_px=c.rig.disc_radius_px,
-            noise_sigma=c.rig.noise_sigma,
-        )
-        camera = open_camera(
-            c.camera.source,
-            rig=rig,
-            pan=pan,
-            rng=rng,
-            fps=c.camera.fps,
-            stall_timeout=c.camera.stall_timeout,
-            fail_after=c.rig.fail_after_frames,
-        )
-        opened.append(camera)
-        W = camera.width
-        if W % 2:
-            raise CameraError(
-                f"camera {camera.name} gives an odd width {W}; Alg. 1 needs an even W"
-            )
+        camera = _open_camera(cfg, spec, pan, rng, opened)
     except BaseException:
         for dev in reversed(opened):
             try:
@@ -146,11 +89,91 @@ def open_devices(cfg: VisionConfig, *, faster_than_real_time: bool,
             except Exception:  # noqa: BLE001, S110 - the first problem is the one raised
                 pass
         raise
+    m = cfg.motion
     detector = MotionDetector(
         camera.width,
         camera.height,
-        noise_threshold=c.motion.noise_threshold,
-        moving_fraction=c.motion.moving_fraction,
-        min_pixels=c.motion.min_pixels,
+        noise_threshold=m.noise_threshold,
+        moving_fraction=m.moving_fraction,
+        min_pixels=m.min_pixels,
     )
-    return Devices(env, servo, emulator, camera, detector, sign, W)
+    return Devices(env, servo, emulator, camera, detector, sign, camera.width)
+
+
+def check_simulated_time(cfg: VisionConfig, faster_than_real_time: bool) -> None:
+    """Refuse faster than real time with a real camera or servo (:class:`VisionError`)."""
+    kind, _ = parse_source(cfg.camera.source)
+    if faster_than_real_time and (kind == "device" or cfg.servo.port != "emulated"):
+        raise VisionError(
+            "--faster-than-real-time needs a synthetic or file camera and the emulated servo "
+            f"(got camera {cfg.camera.source!r}, servo {cfg.servo.port!r})"
+        )
+
+
+def _servo_spec(s: ServoConfig) -> ServoSpec:
+    return ServoSpec(
+        neutral_us=s.neutral_us, us_per_degree=s.us_per_degree, min_us=s.min_us, max_us=s.max_us
+    )
+
+
+def _open_servo(
+    s: ServoConfig, spec: ServoSpec, env: simpy.Environment, opened: list
+) -> tuple[Servo, EmulatedController | None]:
+    """The servo (on an emulated controller's pty for ``emulated``), sent to neutral and,
+    for a Maestro, asked once whether it answers."""
+    emulator = None
+    port = s.port
+    if port == "emulated":
+        emulator = EmulatedController(spec, servo_speed_dps=s.servo_speed_dps, clock=lambda: env.now)
+        opened.append(emulator)
+        port = emulator.port
+    beat = {"heartbeat_s": s.heartbeat_s} if s.protocol == "maestro" else {}
+    servo = open_servo(port, s.protocol, spec, channel=s.channel, baudrate=s.baudrate, **beat)
+    opened.append(servo)
+    if s.protocol == "maestro" and s.maestro_speed:
+        servo.set_speed(s.maestro_speed)
+    servo.neutral()
+    if emulator is not None:
+        emulator.drain()
+    if beat:  # a frozen or absent Maestro is found before the run starts
+        servo.check_responds()
+    return servo, emulator
+
+
+def _open_camera(
+    c: VisionConfig,
+    spec: ServoSpec,
+    pan: Callable[[float], float],
+    rng: np.random.Generator,
+    opened: list,
+) -> Camera:
+    """The camera (the synthetic rig panned by ``pan``); its width must be even (Alg. 1)."""
+    r = c.rig
+    rig = RigSpec(
+        width=c.camera.width,
+        height=c.camera.height,
+        fov_deg=r.fov_deg,
+        pan_range_deg=max(abs(spec.min_deg), abs(spec.max_deg)),
+        tempo_bpm=r.tempo_bpm,
+        swing_deg=r.swing_deg,
+        arm_deg=r.arm_deg,
+        pivot_deg=r.pivot_deg,
+        pivot_below_px=r.pivot_below_px,
+        disc_radius_px=r.disc_radius_px,
+        noise_sigma=r.noise_sigma,
+    )
+    camera = open_camera(
+        c.camera.source,
+        rig=rig,
+        pan=pan,
+        rng=rng,
+        fps=c.camera.fps,
+        stall_timeout=c.camera.stall_timeout,
+        fail_after=r.fail_after_frames,
+    )
+    opened.append(camera)
+    if camera.width % 2:
+        raise CameraError(
+            f"camera {camera.name} gives an odd width {camera.width}; Alg. 1 needs an even W"
+        )
+    return camera

@@ -224,12 +224,7 @@ def spawn_tracker(
         from vision.recording import check_record_path
 
         record = str(check_record_path(record).resolve())
-    run_dir = Path(run_dir)
-    if (run_dir / MANIFEST).exists():
-        # Another run's directory (``ecosim run`` passes its own): never overwrite its
-        # manifest or ethograms; the tracker's records go in a subfolder.
-        run_dir = run_dir / "tracker"
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = _own_dir(Path(run_dir))
     stop = _CTX.Event()
     q = _CTX.Queue(maxsize=1000) if progress else None
     p = _CTX.Process(
@@ -251,3 +246,13 @@ def spawn_tracker(
     )
     p.start()
     return TrackerProcess(p, stop, run_dir, q)
+
+
+def _own_dir(run_dir: Path) -> Path:
+    """``run_dir``, or its ``tracker`` subfolder when it holds another run's manifest."""
+    if (run_dir / MANIFEST).exists():
+        # Another run's directory (``ecosim run`` passes its own): never overwrite its
+        # manifest or ethograms; the tracker's records go in a subfolder.
+        run_dir = run_dir / "tracker"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir

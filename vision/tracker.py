@@ -37,9 +37,9 @@ from learning.records import Manifest, write_ethogram
 from vision.cameras import Camera
 from vision.config import VisionConfig, parse_vision
 from vision.decisions import Decision, DecisionPoints
-from vision.devices import open_devices
+from vision.devices import Devices, open_devices
 from vision.emulator import EmulatedController
-from vision.errors import ServoError, VisionError
+from vision.errors import ServoError
 from vision.recording import TrackerRecorder
 from vision.servo import Servo
 from vision.state import LOST, linear_reward
@@ -154,30 +154,27 @@ class Tracker:
             mode="faster-than-real-time" if self.ftrt else "real-time",
             rng_streams={"rig": 0, "episodes": 1, "controller": 2},
         )
+        self.dev: Devices | None = None
         self.env: simpy.Environment | None = None
         self.emulator: EmulatedController | None = None
         self.servo: Servo | None = None
         self.camera: Camera | None = None
-        self.counts = dict(
-            frames=0,
-            motion_frames=0,
-            camera_moving_frames=0,
-            decisions=0,
-            episodes=0,
-            lost=0,
-            searches=0,
-        )
+        self.counts = dict.fromkeys(
+            ("frames", "motion_frames", "camera_moving_frames", "decisions", "episodes", "lost",
+             "searches"), 0)
         self.rewards: list[tuple[float, float]] = []  # (t, r) of every observed step
         self.truth_rewards: list[float] = []
         self.truth_in_view = 0
         self.lateness = np.zeros(0)  # s, one per real-time tick (preallocated by the loop)
         self._n_late = 0
         self.missed = 0
+        self._writer: _Writer | None = None
+        self._gc_off = False
 
     # -- set-up ---------------------------------------------------------------------------
     def _open(self) -> None:
         c = self.cfg
-        d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
+        self.dev = d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
         self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
         self.W, self.detector = d.W, d.detector
         self.points = DecisionPoints(c, d, self.rng_episodes)
@@ -328,38 +325,10 @@ class Tracker:
         """
         duration = float(self.cfg.duration if duration is None else duration)
         status, reason = "complete", None
-        writer: _Writer | None = None
-        gc_off = False
         load0 = os.getloadavg()
         try:
-            if not self.ftrt:
-                self.manifest.update(scheduler=self._scheduler())
-            self._open()
-            writer = _Writer(
-                self.run_dir,
-                {
-                    "scenario": self.scenario,
-                    "seed": self.seed,
-                    "method": self.cfg.method,
-                    "params": self.cfg.params,
-                    "testbed": "vision",
-                },
-            )
-            if not all(isinstance(a, int) for a in self.actions):
-                writer.empty_types["a"] = pa.string()
-            proc = self.env.process(self._loop(self.env, duration, writer))
-            if not self.ftrt:
-                # start-up objects are frozen out of the collector's reach, and the cyclic
-                # collector runs only between episodes (no pause of it lands on a tick)
-                gc.collect()
-                gc.freeze()
-                gc.disable()
-                gc_off = True
-                self.env.sync()
-            self.env.run(until=proc)
-        except VisionError as exc:
-            status, reason = "failed", str(exc)
-        except learning.EcosimError as exc:
+            self._start_and_run(duration)
+        except learning.EcosimError as exc:  # VisionError among them
             status, reason = "failed", str(exc)
         except KeyboardInterrupt:
             status, reason = "interrupted", "stopped before the end"
@@ -369,26 +338,7 @@ class Tracker:
             status, reason = "failed", f"{type(exc).__name__}: {exc}"
             self.manifest.update(traceback=traceback.format_exc())
         finally:
-            if gc_off:
-                gc.enable()
-                gc.unfreeze()
-            if self.servo is not None:
-                try:
-                    self.servo.neutral()
-                except ServoError as exc:
-                    if reason is None:
-                        status, reason = "failed", str(exc)
-                self.servo.close()
-            if self.emulator is not None:
-                self.emulator.close()
-            if self.camera is not None:
-                self.camera.close()
-            if self.recorder is not None:
-                self.recorder.close()
-            if writer is not None:
-                writer.close()
-                if writer.error is not None and status == "complete":
-                    status, reason = "failed", f"writing an ethogram failed: {writer.error}"
+            status, reason = self._shut_down(status, reason)
         summary = self.summary(duration, status, reason, load0)
         self.manifest.finish(
             status,
@@ -398,6 +348,56 @@ class Tracker:
             summary=summary,
         )
         return summary
+
+    def _start_and_run(self, duration: float) -> None:
+        if not self.ftrt:
+            self.manifest.update(scheduler=self._scheduler())
+        self._open()
+        self._writer = writer = _Writer(
+            self.run_dir,
+            {
+                "scenario": self.scenario,
+                "seed": self.seed,
+                "method": self.cfg.method,
+                "params": self.cfg.params,
+                "testbed": "vision",
+            },
+        )
+        if not all(isinstance(a, int) for a in self.actions):
+            writer.empty_types["a"] = pa.string()
+        proc = self.env.process(self._loop(self.env, duration, writer))
+        if not self.ftrt:
+            # start-up objects are frozen out of the collector's reach, and the cyclic
+            # collector runs only between episodes (no pause of it lands on a tick)
+            gc.collect()
+            gc.freeze()
+            gc.disable()
+            self._gc_off = True
+            self.env.sync()
+        self.env.run(until=proc)
+
+    def _shut_down(self, status: str, reason: str | None) -> tuple[str, str | None]:
+        """Collector back on, servo to neutral, every device and file closed; a fault
+        found here fails a run that had none."""
+        if self._gc_off:
+            gc.enable()
+            gc.unfreeze()
+            self._gc_off = False
+        if self.dev is not None:
+            try:
+                self.dev.servo.neutral()
+            except ServoError as exc:
+                if reason is None:
+                    status, reason = "failed", str(exc)
+            self.dev.close()
+        if self.recorder is not None:
+            self.recorder.close()
+        w = self._writer
+        if w is not None:
+            w.close()
+            if w.error is not None and status == "complete":
+                status, reason = "failed", f"writing an ethogram failed: {w.error}"
+        return status, reason
 
     def summary(
         self, duration: float, status: str, reason: str | None, load0: tuple[float, float, float]
