@@ -20,6 +20,7 @@ from ecosim.scenario import read_text
 from ecosim.scenario.overrides import load_with_overrides
 from learning.records import new_run_dir
 from vision.config import TrackerScenario, parse_vision
+from vision.devices import check_simulated_time
 from vision.errors import VisionError
 from vision.process import spawn_tracker
 from vision.recording import check_record_path
@@ -141,13 +142,7 @@ def track(
         v["duration"] = duration
     cfg = parse_vision(v)
     learning.make(cfg.method, seed=0, **cfg.params)  # refuse a bad method before starting
-    if faster_than_real_time and (
-        cfg.camera.source.startswith("device:") or cfg.servo.port != "emulated"
-    ):
-        raise VisionError(
-            "--faster-than-real-time needs the synthetic rig or a file camera and "
-            f"--servo emulated (got camera {cfg.camera.source!r}, servo {cfg.servo.port!r})"
-        )
+    check_simulated_time(cfg, faster_than_real_time)
     if record is not None:
         check_record_path(record)  # before anything is written
     seed_ = sc.seed if seed is None else seed
