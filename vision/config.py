@@ -12,8 +12,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from learning.controller import params_for
 from learning.records import check_printable
-from vision.errors import ConfigError
+from vision.errors import ConfigError, VisionError
 
 __all__ = [
     "CameraConfig",
@@ -25,6 +26,7 @@ __all__ = [
     "TrackerScenario",
     "VisionConfig",
     "parse_vision",
+    "with_options",
 ]
 
 
@@ -292,3 +294,39 @@ def parse_vision(section: dict[str, Any] | VisionConfig | None) -> VisionConfig:
         return VisionConfig.model_validate(section or {})
     except ValidationError as exc:
         raise ConfigError(_problems(exc, "vision")) from None
+
+
+def with_options(
+    cfg: VisionConfig,
+    *,
+    camera: str | None = None,
+    servo: str | None = None,
+    method: str | None = None,
+    duration: float | None = None,
+) -> VisionConfig:
+    """``cfg`` with what the command line chose (None: keep the file's).
+
+    Args:
+        cfg: the scenario's ``vision:`` section.
+        camera: the camera source.
+        servo: the servo port.
+        method: the learning method; the file's parameters are kept where it takes them.
+        duration: seconds to track, > 0.
+
+    Raises:
+        VisionError: a duration not > 0.
+        ConfigError: the result is no valid ``vision:`` section (each bad key named).
+    """
+    v = cfg.model_dump()
+    if camera is not None:
+        v["camera"]["source"] = camera
+    if servo is not None:
+        v["servo"]["port"] = servo
+    if method is not None and method != v["method"]:
+        v["params"], _ = params_for(method, v["params"])
+        v["method"] = method
+    if duration is not None:
+        if duration <= 0:
+            raise VisionError(f"--duration must be > 0 (got {duration})")
+        v["duration"] = duration
+    return parse_vision(v)

@@ -28,7 +28,7 @@ from typing import Any
 
 from learning.records import MANIFEST, read_manifest
 
-__all__ = ["TrackerProcess", "spawn_tracker"]
+__all__ = ["TrackerProcess", "check_start", "spawn_tracker"]
 
 _CTX = mp.get_context("spawn")
 
@@ -188,6 +188,30 @@ class TrackerProcess:
                     self.final = item
         except (queue.Empty, OSError, EOFError, ValueError):
             pass
+
+
+def check_start(
+    cfg: Any, *, faster_than_real_time: bool = False, record: str | Path | None = None
+) -> None:
+    """Refuse, in the caller and before anything is written, a run that cannot start.
+
+    Args:
+        cfg: the run's :class:`~vision.config.VisionConfig`.
+        faster_than_real_time: the run is to be simulated.
+        record: the ``.mp4`` the frames are to be written to.
+
+    Raises:
+        learning.EcosimError: an unknown method or bad parameters; faster than real time
+            with a real camera or servo (VisionError); a record path that cannot be written.
+    """
+    import learning
+    from vision.devices import check_simulated_time
+    from vision.recording import check_record_path
+
+    learning.make(cfg.method, seed=0, **cfg.params)
+    check_simulated_time(cfg, faster_than_real_time)
+    if record is not None:
+        check_record_path(record)
 
 
 def spawn_tracker(

@@ -11,19 +11,14 @@ from typing import Annotated, Any
 
 import typer
 
-import learning
 from ecosim import usercode
 from ecosim.cli.run import SetOption
-from learning.controller import params_for
 from ecosim.errors import ScenarioError
 from ecosim.scenario import read_text
 from ecosim.scenario.overrides import load_with_overrides
 from learning.records import new_run_dir
-from vision.config import TrackerScenario, parse_vision
-from vision.devices import check_simulated_time
-from vision.errors import VisionError
-from vision.process import spawn_tracker
-from vision.recording import check_record_path
+from vision.config import TrackerScenario, with_options
+from vision.process import TrackerProcess, check_start, spawn_tracker
 
 __all__ = ["register", "track"]
 
@@ -122,29 +117,9 @@ def track(
 ) -> None:
     """Track the metronome (or any moving target) with a camera on a servo, learning as it goes."""
     usercode.add_search_paths(file)
-    try:
-        sc = load_with_overrides(file, TrackerScenario, sets or ())
-    except ScenarioError as exc:
-        for line in exc.problems:
-            print(line, file=sys.stderr)
-        raise typer.Exit(2) from None
-    v = sc.vision.model_dump()
-    if camera is not None:
-        v["camera"]["source"] = camera
-    if servo is not None:
-        v["servo"]["port"] = servo
-    if method is not None and method != v["method"]:
-        v["params"], _ = params_for(method, v["params"])
-        v["method"] = method
-    if duration is not None:
-        if duration <= 0:
-            raise VisionError(f"--duration must be > 0 (got {duration})")
-        v["duration"] = duration
-    cfg = parse_vision(v)
-    learning.make(cfg.method, seed=0, **cfg.params)  # refuse a bad method before starting
-    check_simulated_time(cfg, faster_than_real_time)
-    if record is not None:
-        check_record_path(record)  # before anything is written
+    sc = _load(file, sets)
+    cfg = with_options(sc.vision, camera=camera, servo=servo, method=method, duration=duration)
+    check_start(cfg, faster_than_real_time=faster_than_real_time, record=record)
     seed_ = sc.seed if seed is None else seed
     run_dir = new_run_dir(out, f"{sc.name}-track-seed{seed_}", fallback="tracker")
     handle = spawn_tracker(
@@ -158,26 +133,34 @@ def track(
         progress=True,
         record=record,
     )
-    live = not quiet and sys.stderr.isatty()
-    final: dict[str, Any] | None = None
+    final, status = _follow(handle, live=not quiet and sys.stderr.isatty())
+    _finish(final or handle.final, status, run_dir)
+
+
+def _load(file: Path, sets: list[str] | None) -> TrackerScenario:
+    """The scenario with its ``--set`` overrides; its problems printed, exit status 2."""
+    try:
+        return load_with_overrides(file, TrackerScenario, sets or ())
+    except ScenarioError as exc:
+        for line in exc.problems:
+            print(line, file=sys.stderr)
+        raise typer.Exit(2) from None
+
+
+def _follow(handle: TrackerProcess, *, live: bool) -> tuple[dict[str, Any] | None, str]:
+    """Show the tracker's progress until it ends: (its final summary or None, its status).
+
+    Ctrl-C or SIGTERM stops the tracker (servo to neutral); a second one stops waiting.
+    """
 
     def _terminate(signum: int, frame: Any) -> None:  # SIGTERM as Ctrl-C: stop the tracker
         raise KeyboardInterrupt
 
+    final: dict[str, Any] | None = None
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         try:
-            while final is None:
-                try:
-                    p = handle.progress.get(timeout=0.2)
-                except queue.Empty:
-                    if not handle.alive():
-                        break
-                    continue
-                if p.get("final"):
-                    final = p
-                elif live:
-                    print("\r" + _line(p), end="", file=sys.stderr, flush=True)
+            final = _progress_until_final(handle, live)
         except KeyboardInterrupt:
             handle.stop()
         if live:
@@ -188,7 +171,26 @@ def track(
         status = handle.wait(0)
     finally:
         signal.signal(signal.SIGTERM, previous)
-    final = final or handle.final
+    return final, status
+
+
+def _progress_until_final(handle: TrackerProcess, live: bool) -> dict[str, Any] | None:
+    """Progress lines (when ``live``) until the final summary comes or the process ends."""
+    while True:
+        try:
+            p = handle.progress.get(timeout=0.2)
+        except queue.Empty:
+            if not handle.alive():
+                return None
+            continue
+        if p.get("final"):
+            return p
+        if live:
+            print("\r" + _line(p), end="", file=sys.stderr, flush=True)
+
+
+def _finish(final: dict[str, Any] | None, status: str, run_dir: Path) -> None:
+    """Print the summary (from the manifest if the process sent none) and exit with its status."""
     if final is None:
         from learning.records import read_manifest
 

@@ -56,3 +56,54 @@ def test_a_full_ecosystem_scenario_is_read_for_its_vision_section() -> None:
     )
     assert (sc.name, sc.seed, sc.vision.method) == ("storm", 4, "random")
     assert isinstance(sc.vision, VisionConfig)
+
+
+def test_command_line_options_replace_the_files_choices() -> None:
+    """Camera, servo, method and duration from the command line; the file's parameters are
+    kept where the new method takes them (irc -> rcrc keeps beta, drops alpha)."""
+    from vision.config import with_options
+
+    cfg = parse_vision({"method": "irc", "params": {"alpha": 0.3, "beta": 0.7}, "duration": 9})
+    c = with_options(cfg, camera="device:1", servo="/dev/ttyACM3", method="rcrc", duration=2.5)
+    assert (c.camera.source, c.servo.port, c.method, c.duration) == (
+        "device:1", "/dev/ttyACM3", "rcrc", 2.5)
+    assert c.params == {"beta": 0.7}
+    assert with_options(cfg, method="irc") == cfg and with_options(cfg).params == cfg.params
+
+
+@pytest.mark.parametrize(
+    ("options", "error", "message"),
+    [
+        ({"duration": 0.0}, "VisionError", r"--duration must be > 0 \(got 0.0\)"),
+        ({"camera": "webcam"}, "ConfigError", r"vision\.camera\.source: expected 'synthetic'"),
+    ],
+)
+def test_bad_command_line_options_name_the_option(options, error, message) -> None:
+    """A duration not > 0 names --duration; a bad camera names the key it sets."""
+    import vision.errors
+    from vision.config import with_options
+
+    with pytest.raises(getattr(vision.errors, error), match=message):
+        with_options(parse_vision({}), **options)
+
+
+@pytest.mark.parametrize(
+    ("section", "options", "message"),
+    [
+        ({"method": "nope"}, {}, "unknown learning method 'nope'"),
+        ({"servo": {"port": "/dev/ttyACM3"}}, {"faster_than_real_time": True},
+         r"--faster-than-real-time needs a synthetic or file camera .*servo '/dev/ttyACM3'"),
+        ({"camera": {"source": "device:0"}}, {"faster_than_real_time": True},
+         r"needs a synthetic or file camera .*\(got camera 'device:0'"),
+        ({}, {"record": "video.avi"}, r"\.mp4"),
+    ],
+)
+def test_a_run_that_cannot_start_is_refused_in_the_caller(section, options, message) -> None:
+    """vision.process.check_start: the method, real hardware faster than real time, and
+    the record path are refused before a process starts or a file is written."""
+    import learning
+    from vision.process import check_start
+
+    with pytest.raises(learning.EcosimError, match=message):
+        check_start(parse_vision(section), **options)
+    check_start(parse_vision({}), faster_than_real_time=True)  # the defaults can start
