@@ -148,19 +148,11 @@ def _open_camera(
     opened: list,
 ) -> Camera:
     """The camera (the synthetic rig panned by ``pan``); its width must be even (Alg. 1)."""
-    r = c.rig
     rig = RigSpec(
         width=c.camera.width,
         height=c.camera.height,
-        fov_deg=r.fov_deg,
         pan_range_deg=max(abs(spec.min_deg), abs(spec.max_deg)),
-        tempo_bpm=r.tempo_bpm,
-        swing_deg=r.swing_deg,
-        arm_deg=r.arm_deg,
-        pivot_deg=r.pivot_deg,
-        pivot_below_px=r.pivot_below_px,
-        disc_radius_px=r.disc_radius_px,
-        noise_sigma=r.noise_sigma,
+        **c.rig.model_dump(exclude={"fail_after_frames"}),  # RigConfig's fields are RigSpec's
     )
     camera = open_camera(
         c.camera.source,
@@ -169,7 +161,7 @@ def _open_camera(
         rng=rng,
         fps=c.camera.fps,
         stall_timeout=c.camera.stall_timeout,
-        fail_after=r.fail_after_frames,
+        fail_after=c.rig.fail_after_frames,
     )
     opened.append(camera)
     if camera.width % 2:

@@ -17,9 +17,11 @@ writes ever asks for a pulse outside ``[min_us, max_us]``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import serial
@@ -122,20 +124,22 @@ def _check_channel(channel: int) -> int:
     return channel
 
 
+def _maestro_14_bits(command: int, channel: int, value: int, what: str, unit: str = "") -> bytes:
+    """``command, channel, low 7 bits, high 7 bits`` of the 14-bit ``value``."""
+    v = int(value)
+    if not 0 <= v < 1 << 14:
+        raise ServoError(f"Maestro {what} must be in 0..16383{unit} (got {v})")
+    return bytes((command, _check_channel(channel), v & 0x7F, (v >> 7) & 0x7F))
+
+
 def encode_maestro_set_target(channel: int, quarter_us: int) -> bytes:
     """Compact protocol Set Target: ``0x84, channel, low 7 bits, high 7 bits``."""
-    q = int(quarter_us)
-    if not 0 <= q < 1 << 14:
-        raise ServoError(f"Maestro target must be in 0..16383 quarter-µs (got {q})")
-    return bytes((SET_TARGET, _check_channel(channel), q & 0x7F, (q >> 7) & 0x7F))
+    return _maestro_14_bits(SET_TARGET, channel, quarter_us, "target", " quarter-µs")
 
 
 def encode_maestro_set_speed(channel: int, speed: int) -> bytes:
     """Compact protocol Set Speed (0.25 µs per 10 ms; 0 = unlimited)."""
-    s = int(speed)
-    if not 0 <= s < 1 << 14:
-        raise ServoError(f"Maestro speed must be in 0..16383 (got {s})")
-    return bytes((SET_SPEED, _check_channel(channel), s & 0x7F, (s >> 7) & 0x7F))
+    return _maestro_14_bits(SET_SPEED, channel, speed, "speed")
 
 
 def encode_maestro_get_position(channel: int) -> bytes:
@@ -194,22 +198,24 @@ class Servo:
             ) from None
 
     # -- the wire ------------------------------------------------------------------------
-    def _write(self, data: bytes) -> None:
+    @contextlib.contextmanager
+    def _line(self) -> Iterator[None]:
+        """A serial fault inside becomes a :class:`ServoError` naming the line."""
         try:
-            self._ser.write(data)
-            self._ser.flush()
+            yield
         except (serial.SerialException, OSError) as exc:
             raise ServoError(
                 f"serial line {self.port!r} to the servo controller failed: {exc}"
             ) from None
 
+    def _write(self, data: bytes) -> None:
+        with self._line():
+            self._ser.write(data)
+            self._ser.flush()
+
     def _read(self, n: int, what: str) -> bytes:
-        try:
+        with self._line():
             data = self._ser.read(n)
-        except (serial.SerialException, OSError) as exc:
-            raise ServoError(
-                f"serial line {self.port!r} to the servo controller failed: {exc}"
-            ) from None
         if len(data) != n:
             raise ServoError(
                 f"no reply to {what} from the servo controller on {self.port!r} "

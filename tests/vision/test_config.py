@@ -107,3 +107,16 @@ def test_a_run_that_cannot_start_is_refused_in_the_caller(section, options, mess
     with pytest.raises(learning.EcosimError, match=message):
         check_start(parse_vision(section), **options)
     check_start(parse_vision({}), faster_than_real_time=True)  # the defaults can start
+
+
+def test_the_rig_config_names_the_rigs_own_fields_and_defaults() -> None:
+    """vision.devices builds the RigSpec from the RigConfig by field name: every field
+    (but the fault injection) is one of RigSpec's, with the same default."""
+    import dataclasses
+
+    from vision.config import RigConfig
+    from vision.rig import RigSpec
+
+    spec = {f.name: f.default for f in dataclasses.fields(RigSpec)}
+    config = RigConfig().model_dump(exclude={"fail_after_frames"})
+    assert config == {k: spec[k] for k in config}
