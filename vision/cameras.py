@@ -178,8 +178,6 @@ class DeviceCamera(Camera):
         self.stall_timeout = stall_timeout
         self._frame = frame
         self._stamp = time.monotonic()
-        self._seq = 1
-        self._taken = 0
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._grab, name=f"camera-{index}", daemon=True)
@@ -193,7 +191,6 @@ class DeviceCamera(Camera):
                 continue
             with self._lock:
                 self._frame, self._stamp = frame, time.monotonic()
-                self._seq += 1
 
     def read(self, t: float) -> np.ndarray:
         with self._lock:

@@ -9,8 +9,9 @@
     s, r, terminated, truncated, info = env.step(env.action_space.sample())
 
 It runs the tracker's own parts (:mod:`vision.devices`: camera, servo, motion detector)
-frame by frame on a SimPy clock and stops at each of the tracker's decision points
-(§9-10): two motion measurements in a row with the camera still.  Then
+frame by frame on a SimPy clock, through the tracker's own decision points
+(:mod:`vision.decisions`), and stops at each (§9-10): two motion measurements in a row
+with the camera still.  Then
 
 * the **observation** is the Alg. 1 state of the centroid, ``Discrete(W + 1)``: states
   ``0 ... W - 1``, and ``W`` for "no target" (nothing tracked yet in the episode, or the

@@ -5,8 +5,9 @@ frames (Eq. 19-20).  When two measurements in a row show motion with the camera 
 the three frames a, b, c behind them give the target's direction (§9); the centroid of
 (b, c) gives the state (Alg. 1) and the reward (Eq. 21) of the previous action, which
 the controller observes, and the controller chooses the next pan step size, applied in
-the direction the target moves.  Learning happens only then: when motion is seen and the
-camera is still.  Episodes last 2-4 s in 200 ms steps; each writes one Parquet ethogram.
+the direction the target moves (:mod:`vision.decisions`, shared with the Gymnasium env).
+Learning happens only then: when motion is seen and the camera is still.  Episodes last
+2-4 s in 200 ms steps; each writes one Parquet ethogram.
 
 Real time: a ``simpy.rt.RealtimeEnvironment`` ties ticks to the wall clock; the lateness
 of every tick (wake-up time minus its due time) and the deadlines missed (a tick whose
@@ -72,7 +73,6 @@ class _Writer:
         self.run_dir, self.metadata = run_dir, metadata
         self.empty_types = dict(_CORE_TYPES)
         self.q: queue.Queue = queue.Queue()
-        self.written = 0
         self.error: Exception | None = None
         self._thread = threading.Thread(target=self._work, name="ethogram-writer", daemon=True)
         self._thread.start()
@@ -90,7 +90,6 @@ class _Writer:
                     else pa.table({k: pa.array([], type=v) for k, v in self.empty_types.items()})
                 )
                 write_ethogram(self.run_dir, episode, table, self.metadata)
-                self.written += 1
             except Exception as exc:  # noqa: BLE001 - reported by close()
                 self.error = exc
 
