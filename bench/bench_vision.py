@@ -261,10 +261,12 @@ def main() -> None:
         for size, row in r.items():
             print(
                 f"  {size}: vision {row['vision']['best']:6.0f} ({row['vision']['median']:.0f})"
-                f"   plain OpenCV {row['plain_opencv']['best']:6.0f} ({row['plain_opencv']['median']:.0f})"
+                f"   plain OpenCV {row['plain_opencv']['best']:6.0f}"
+                f" ({row['plain_opencv']['median']:.0f})"
                 f"   numpy {row['numpy']['best']:5.0f} ({row['numpy']['median']:.0f})"
                 f"   ratio vs OpenCV {row['ratio_vs_plain_opencv_best']:.2f}"
-                f" ({row['ratio_vs_plain_opencv_median']:.2f}), vs numpy {row['ratio_vs_numpy_best']:.1f}"
+                f" ({row['ratio_vs_plain_opencv_median']:.2f}),"
+                f" vs numpy {row['ratio_vs_numpy_best']:.1f}"
             )
     if "lateness" in parts:
         r = results["lateness"] = bench_lateness(
@@ -276,8 +278,9 @@ def main() -> None:
             print(
                 f"  run {k + 1} [{row['scheduler']}; {row['hogs']} CPU hog(s)]: {row['status']}: "
                 f"lateness mean {row['mean_ms']:.2f} ms, p99 "
-                f"{row['p99_ms']:.2f} ms, max {row['max_ms']:.2f} ms, missed {row['missed_deadlines']}"
-                f"/{row['ticks']}; load avg {row['load_before'][0]:.2f} -> {row['load_after'][0]:.2f}"
+                f"{row['p99_ms']:.2f} ms, max {row['max_ms']:.2f} ms,"
+                f" missed {row['missed_deadlines']}/{row['ticks']};"
+                f" load avg {row['load_before'][0]:.2f} -> {row['load_after'][0]:.2f}"
             )
     if "learning" in parts:
         r = results["learning"] = bench_learning(a.methods, a.seeds, a.duration, a.jobs)

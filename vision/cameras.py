@@ -125,7 +125,8 @@ class FileCamera(Camera):
         ok, frame = self._cap.read()
         if not ok or frame is None:
             raise CameraError(
-                f"camera {self.name} stopped delivering frames after {self.frames} frames (end of file)"
+                f"camera {self.name} stopped delivering frames after {self.frames} frames"
+                " (end of file)"
             )
         self.frames += 1
         return frame

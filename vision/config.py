@@ -83,7 +83,8 @@ class RigConfig(_Section):
         35.0, ge=0, le=80, description="Amplitude of the arm's swing from the vertical (°)."
     )
     arm_deg: float = Field(
-        24.0, gt=0, le=170, description="Arm length, as the angle it spans seen from the camera (°)."
+        24.0, gt=0, le=170,
+        description="Arm length, as the angle it spans seen from the camera (°).",
     )
     pivot_deg: float = Field(
         0.0, ge=-180, le=180,
@@ -194,7 +195,8 @@ class RewardConfig(_Section):
         2.0,
         gt=0,
         le=3600,
-        description="No decision this long (s), camera still: the camera returns to neutral to find the target.",
+        description="No decision this long (s), camera still: the camera returns to neutral "
+                    "to find the target.",
     )
 
 
@@ -222,9 +224,12 @@ class VisionConfig(_Section):
     )
     actions_deg: list[float] = Field(
         default_factory=lambda: [0.0, 1.0, 2.0, 4.0, 8.0],
-        description="Pan step sizes (°), the actions; the direction comes from the target's motion.",
+        description="Pan step sizes (°), the actions; the direction comes from the target's "
+                    "motion.",
     )
-    duration: float = Field(60.0, gt=0, le=1e6, description="Length of a tracker run (s, at most 1e6).")
+    duration: float = Field(
+        60.0, gt=0, le=1e6, description="Length of a tracker run (s, at most 1e6)."
+    )
     realtime_priority: int | None = Field(
         10,
         ge=0,

@@ -124,7 +124,9 @@ def _open_servo(
     emulator = None
     port = s.port
     if port == "emulated":
-        emulator = EmulatedController(spec, servo_speed_dps=s.servo_speed_dps, clock=lambda: env.now)
+        emulator = EmulatedController(
+            spec, servo_speed_dps=s.servo_speed_dps, clock=lambda: env.now
+        )
         opened.append(emulator)
         port = emulator.port
     beat = {"heartbeat_s": s.heartbeat_s} if s.protocol == "maestro" else {}

@@ -229,7 +229,8 @@ def _section(config: Any) -> dict[str, Any]:
             raise ConfigError([f"config {str(config)!r}: no vision: section"])
         return dict(data["vision"])
     raise ConfigError(
-        [f"config must be a vision: mapping, a VisionConfig or a file (got {type(config).__name__})"]
+        ["config must be a vision: mapping, a VisionConfig or a file"
+         f" (got {type(config).__name__})"]
     )
 
 

@@ -1,4 +1,5 @@
-"""The ``vision:`` section: defaults, and errors that name the key, the expectation and the value."""
+"""The ``vision:`` section: defaults, and errors that name the key, the expectation and the
+value; the command line's options on top of it."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ def test_an_empty_section_is_the_thesis_rig() -> None:
     [
         (
             {"camera": {"source": "webcam"}},
-            r"vision\.camera\.source: expected 'synthetic', 'file:PATH' or 'device:N' \(got 'webcam'\)",
+            r"vision\.camera\.source: expected 'synthetic', 'file:PATH' or 'device:N'"
+            r" \(got 'webcam'\)",
         ),
         ({"camera": {"width": 351}}, r"vision\.camera\.width: expected an even width"),
         ({"actions_deg": [1, -2]}, r"vision\.actions_deg: expected step sizes >= 0"),

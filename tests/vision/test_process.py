@@ -24,7 +24,9 @@ def test_spawned_tracker_runs_in_real_time_and_reports_lateness(tmp_path: Path) 
     assert m["mode"] == "real-time" and lat["ticks"] == 74
     assert set(lat) >= {"mean_ms", "p99_ms", "max_ms", "missed_deadlines", "loadavg_start"}
     assert 0 <= lat["mean_ms"] <= lat["p99_ms"] <= lat["max_ms"]
-    assert m["scheduler"].startswith(("SCHED_FIFO 10", "nice -10 (SCHED_FIFO 10 refused", "default (SCHED_FIFO 10 refused"))
+    assert m["scheduler"].startswith(
+        ("SCHED_FIFO 10", "nice -10 (SCHED_FIFO 10 refused", "default (SCHED_FIFO 10 refused")
+    )
     files = sorted((tmp_path / "ethograms").glob("*.parquet"))
     assert len(files) == m["counts"]["episodes"] >= 1
     assert pq.read_table(files[0]).num_rows > 0

@@ -20,7 +20,9 @@ def test_the_default_asks_for_real_time_scheduling() -> None:
     assert parse_vision({"realtime_priority": 0}).realtime_priority == 0
 
 
-def test_refused_priorities_fall_back_with_one_logged_line(tmp_path: Path, monkeypatch, caplog) -> None:
+def test_refused_priorities_fall_back_with_one_logged_line(
+    tmp_path: Path, monkeypatch, caplog
+) -> None:
     def refuse(*a):
         raise PermissionError(1, "Operation not permitted")
 

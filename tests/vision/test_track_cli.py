@@ -1,4 +1,5 @@
-"""``ecosim track`` end to end: the real command in a subprocess, synthetic camera, emulated servo."""
+"""``ecosim track`` end to end: the real command in a subprocess, synthetic camera, emulated
+servo."""
 
 from __future__ import annotations
 

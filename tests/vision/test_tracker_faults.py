@@ -122,7 +122,8 @@ def test_ecosim_track_on_a_frozen_controller_fails(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("key, value, message", [
     ("duration", ".inf", "t.yaml:3:13: vision.duration: expected a finite number (got inf)"),
-    ("camera: {width: 100000}", None, "t.yaml:3:19: vision.camera.width: expected a number <= 4096"),
+    ("camera: {width: 100000}", None,
+     "t.yaml:3:19: vision.camera.width: expected a number <= 4096"),
     ("actions_deg", "[.nan, 1]", "t.yaml:3:17: vision.actions_deg[0]: expected a finite number"),
     ("rig: {arm_deg: 1e300}", None, "t.yaml:3:18: vision.rig.arm_deg: expected a number <= 170"),
     ("episode: {step_s: 1e-300}", None, "vision.episode.step_s: expected a number >= 0.01"),
