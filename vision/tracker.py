@@ -295,7 +295,7 @@ class Tracker:
             self.ctl.observe(p.s, p.a, d.r, d.s, t=p.t, extra=extra)
             self.rewards.append((now, d.r))
         a = self.ctl.act(d.s, self.actions)
-        self.points.act(d, a, a, now)
+        self.points.act(d, a, float(a), now)  # a: the step in degrees, as its label
         self.counts["decisions"] += 1
 
     def _end_episode(self, now: float, writer: _Writer) -> None:
