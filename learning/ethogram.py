@@ -46,7 +46,8 @@ CORE_COLUMNS: tuple[str, ...] = (
 def _label_array(values: list[Hashable]) -> np.ndarray:
     """Integer labels stay integers; anything else becomes strings (Parquet needs one type)."""
     # the same test as per value, made once per distinct type (ethograms are long)
-    if all(issubclass(t, (int, np.integer)) and not issubclass(t, bool) for t in set(map(type, values))):
+    types = set(map(type, values))
+    if all(issubclass(t, (int, np.integer)) and not issubclass(t, bool) for t in types):
         return np.asarray(values, dtype=np.int64)
     return np.asarray([str(v) for v in values], dtype=object)
 
@@ -89,6 +90,8 @@ class Ethogram:
         parts = [p for p in parts if len(p)]
         if not parts:
             return cls({})
+        if len(parts) == 1:  # nothing to stack: the same columns (no copy)
+            return cls(dict(parts[0].columns))
         names = parts[0].column_names
         for p in parts[1:]:
             if p.column_names != names:

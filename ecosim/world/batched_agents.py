@@ -86,11 +86,13 @@ class BatchedControllers(Controllers):
     def deliver(
         self, events: Iterable[Event], on_episode: Callable[[EpisodeRecord], Any] | None = None
     ) -> list[EpisodeRecord]:
-        """Replay ``events`` in order: runs of transitions are observed in one call."""
+        """Replay ``events`` in order: runs of transitions are observed in one call, and an
+        episode's ethogram is expanded once, for the swarms that ended during it and the
+        live ones together."""
         if not self._batched:
             return super().deliver(events, on_episode)
         done: list[EpisodeRecord] = []
-        pop, carried, run = self.population, self._carried, []
+        run: list[Transition] = []
         for ev in events:
             kind = type(ev)
             if kind is Transition:
@@ -102,39 +104,55 @@ class BatchedControllers(Controllers):
             if kind is Transitions:
                 self._observe_arrays(ev)
             elif kind is Formed:
-                stream = self.seeds.spawn(1)[0]
-                sl = pop.alloc(np.random.Generator(np.random.PCG64(stream)), agent=ev.swarm,
-                               episode=self.episode)
-                knowledge = carried.get(ev.leader)
-                if knowledge is not None:
-                    pop.load_knowledge(sl, knowledge)
-                self._bind(ev.swarm, sl)
-                for u in ev.members:
-                    carried.pop(u, None)
+                self._formed(ev)
             elif kind is Joined:
-                if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
-                    pop.load_knowledge(self.slots[ev.swarm], carried[ev.leader])
-                for u in ev.newcomers:
-                    carried.pop(u, None)
+                self._joined(ev)
             elif kind is Left:
-                if ev.leavers:
-                    snapshot = pop.knowledge(self.slots[ev.swarm])
-                    for u in ev.leavers:
-                        carried[u] = snapshot
+                self._left(ev)
             elif kind is Ended:
-                sl = self.slots.pop(ev.swarm)
-                self._slot_of[ev.swarm] = -1
-                self._ended.append(pop.end([sl]))
-                if ev.absorbed_by is None and ev.members:
-                    snapshot = pop.knowledge(sl)
-                    for u in ev.members:
-                        carried[u] = snapshot
-                pop.release(sl)
+                self._swarm_ended(ev)
             elif kind is EpisodeEnded:
-                self._episode_ended(ev, [pop.end(list(self.slots.values()))], done, on_episode)
+                eth = self.population.end(list(self.slots.values()))
+                self._episode_ended(ev, [eth], done, on_episode)
         if run:
             self._observe(run)
         return done
+
+    def _formed(self, ev: Formed) -> None:
+        stream = self.seeds.spawn(1)[0]
+        pop = self.population
+        sl = pop.alloc(np.random.Generator(np.random.PCG64(stream)), agent=ev.swarm,
+                       episode=self.episode)
+        knowledge = self._carried.get(ev.leader)
+        if knowledge is not None:
+            pop.load_knowledge(sl, knowledge)
+        self._bind(ev.swarm, sl)
+        for u in ev.members:
+            self._carried.pop(u, None)
+
+    def _joined(self, ev: Joined) -> None:
+        carried = self._carried
+        if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
+            self.population.load_knowledge(self.slots[ev.swarm], carried[ev.leader])
+        for u in ev.newcomers:
+            carried.pop(u, None)
+
+    def _left(self, ev: Left) -> None:
+        if ev.leavers:
+            snapshot = self.population.knowledge(self.slots[ev.swarm])
+            for u in ev.leavers:
+                self._carried[u] = snapshot
+
+    def _swarm_ended(self, ev: Ended) -> None:
+        """The swarm's controller ends its episode now; its rows wait for the episode's."""
+        pop = self.population
+        sl = self.slots.pop(ev.swarm)
+        self._slot_of[ev.swarm] = -1
+        pop.retire(sl)
+        if ev.absorbed_by is None and ev.members:
+            snapshot = pop.knowledge(sl)
+            for u in ev.members:
+                self._carried[u] = snapshot
 
     def _bind(self, sid: int, sl: int) -> None:
         self.slots[sid] = sl

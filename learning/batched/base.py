@@ -26,7 +26,7 @@ computed with ``math.exp``.
 from __future__ import annotations
 
 from collections.abc import Hashable, Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeGuard
 
 import numpy as np
 
@@ -153,6 +153,16 @@ class _Steps:
         self.n = 0
 
 
+def _is_int(x: Any) -> TypeGuard[int]:
+    """An integer label that is not a bool (``_label_array`` keeps such labels int64)."""
+    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+
+
+def _int64_label(x: Any) -> int | None:
+    """``x`` as an int64 agent label, or None if it is not one."""
+    return int(x) if _is_int(x) and -(1 << 63) <= x < 1 << 63 else None
+
+
 def _missing(dtype: np.dtype) -> Any:
     return None if dtype.kind == "O" else (np.nan if dtype.kind == "f" else 0)
 
@@ -195,6 +205,31 @@ class Population:
         self.params = params
         self.decide_by_reward = decide_by_reward
         self.p_at = p_at
+        self._index_actions(action_sets)
+        self._learns = type(self)._learn is not Population._learn  # episodic learning
+        self.cap = 0
+        self.uniforms = SlotUniforms()
+        self.know: dict[str, np.ndarray] = {}
+        self.agent: list[Hashable] = []
+        # agent ids as int64 while every slot's is an integer (the ethogram's agent column)
+        self._agent_int = np.zeros(0, np.int64)
+        self._agent_is_int = np.zeros(0, bool)
+        self.episode = np.zeros(0, np.int64)
+        self.in_use = np.zeros(0, bool)
+        self.count = np.zeros(0, np.int64)  # steps recorded this episode (t when none given)
+        # the step in flight (between act and observe), per slot
+        self.has_last = np.zeros(0, bool)
+        self.last_s = np.zeros(0, np.int64)
+        self.last_k = np.zeros(0, np.int64)
+        self.last_vals = np.zeros((0, self.K))
+        self._free: list[int] = []
+        self._retired: list[int] = []  # slots whose controller is gone, freed at the next end
+        self._retired_parts: list[Ethogram] = []  # their ethograms (methods that learn)
+        self._steps = _Steps(self.K)
+        self._grow(capacity)
+
+    def _index_actions(self, action_sets: Mapping[Hashable, Sequence[Hashable]]) -> None:
+        """States, actions and the tables that index them (S, K, A, act_idx, labels)."""
         self.states: list[Hashable] = list(action_sets)
         self.action_sets = {s: tuple(action_sets[s]) for s in self.states}
         if not self.states or not all(self.action_sets.values()):
@@ -221,26 +256,11 @@ class Population:
         self.action_labels = _label_array(actions)
         self.act_labels = self.action_labels[np.maximum(self.act_idx, 0)]
         self._sidx = {s: i for i, s in enumerate(self.states)}
-        ints = [s for s in self.states if isinstance(s, (int, np.integer)) and not isinstance(s, bool)]
+        ints = [s for s in self.states if _is_int(s)]
         self._lut = None
         if len(ints) == S and min(ints) >= 0 and max(ints) < 1 << 16:
             self._lut = np.full(max(ints) + 2, S, np.int64)
             self._lut[np.asarray(ints)] = np.arange(S)
-        self.cap = 0
-        self.uniforms = SlotUniforms()
-        self.know: dict[str, np.ndarray] = {}
-        self.agent: list[Hashable] = []
-        self.episode = np.zeros(0, np.int64)
-        self.in_use = np.zeros(0, bool)
-        self.count = np.zeros(0, np.int64)  # steps recorded this episode (t when none given)
-        # the step in flight (between act and observe), per slot
-        self.has_last = np.zeros(0, bool)
-        self.last_s = np.zeros(0, np.int64)
-        self.last_k = np.zeros(0, np.int64)
-        self.last_vals = np.zeros((0, K))
-        self._free: list[int] = []
-        self._steps = _Steps(K)
-        self._grow(capacity)
 
     # -- slots ---------------------------------------------------------------------------
     def _shape(self, spec: tuple) -> tuple[int, ...]:
@@ -266,6 +286,8 @@ class Population:
         self.last_s = pad(self.last_s, 0)
         self.last_k = pad(self.last_k, 0)
         self.last_vals = pad(self.last_vals, 0.0)
+        self._agent_int = pad(self._agent_int, 0)
+        self._agent_is_int = pad(self._agent_is_int, False)
         self.agent.extend([None] * (cap - old))
         self.uniforms.grow(cap)
         self._free.extend(range(cap - 1, old - 1, -1))
@@ -286,6 +308,9 @@ class Population:
             self.know[f][slot] = init
         self.in_use[slot] = True
         self.agent[slot] = agent
+        code = _int64_label(agent)
+        self._agent_is_int[slot] = code is not None
+        self._agent_int[slot] = 0 if code is None else code
         self.episode[slot] = episode
         self.count[slot] = 0
         self.has_last[slot] = False
@@ -402,7 +427,8 @@ class Population:
             "slot": slots,
             "t": tt,
             "s": s,
-            "pc": np.full(n, -1, np.int64) if pc is None else np.broadcast_to(np.asarray(pc, np.int64), (n,)),
+            "pc": (np.full(n, -1, np.int64) if pc is None
+                   else np.broadcast_to(np.asarray(pc, np.int64), (n,))),
             "k": k,
             "vals": vals,
             "r": r,
@@ -419,32 +445,63 @@ class Population:
         self._steps.append(cols)
 
     # -- episode end -----------------------------------------------------------------------
+    def retire(self, slot: int) -> None:
+        """The controller in ``slot`` is gone (its swarm ended): its episode ends now.
+
+        Its episodic learning is done now (as its per-object ``end_episode``), so
+        :meth:`knowledge` gives what it carries away; its ethogram rows come first in the
+        ethogram of the next :meth:`end` (slots in the order they were retired), and the
+        slot is freed then.  A population without episodic learning keeps the rows as
+        steps until then, so an episode's rows are expanded in one pass.
+        """
+        sl = np.array([slot], np.int64)
+        self._before_end(sl)
+        if self._learns:  # the learning reads (and may rewrite) the slot's ethogram
+            self._retired_parts.append(self._close(sl))
+        self._retired.append(slot)
+
     def end(self, slots: Sequence[int] | np.ndarray) -> Ethogram:
-        """Close the episode of ``slots``: their ethograms stacked in that order.
+        """Close the episode of ``slots``: the retired slots' ethograms and theirs, stacked
+        in that order.
 
         Does each slot's episodic learning (as its per-object ``end_episode``) and starts
         its next episode.  Steps of other slots stay in the buffer.
         """
         slots = np.asarray(slots, np.int64)
+        self._before_end(slots)
+        if self._learns or not self._retired:
+            eth = self._close(slots)
+        else:  # the retired slots' steps are still in the buffer: first in the output
+            eth = self._close(np.concatenate([np.asarray(self._retired, np.int64), slots]))
+        if self._retired_parts:
+            eth = Ethogram.concat([*self._retired_parts, eth])
+        for sl in self._retired:
+            self.release(sl)
+        self._retired, self._retired_parts = [], []
+        return eth
+
+    def _close(self, slots: np.ndarray) -> Ethogram:
+        """Expand and learn from the steps of ``slots`` (in that order; ``_before_end``
+        has been done for them), then start their next episode."""
         st = self._steps
         n = st.n
-        rank = np.full(self.cap, -1, np.int64)
-        rank[slots] = np.arange(len(slots))
-        self._before_end(slots)
-        n = st.n
         if n:
+            rank = np.full(self.cap, -1, np.int64)
+            rank[slots] = np.arange(len(slots))
             sl = st.cols["slot"][:n]
-            valid = sl >= 0
-            rr = np.where(valid, rank[np.where(valid, sl, 0)], -1)
+            rr = rank[sl]
+            rr[sl < 0] = -1  # rows already ended hold slot -1
             rows = np.flatnonzero(rr >= 0)
-            rows = rows[np.argsort(rr[rows], kind="stable")]
+            # grouped by rank, in step order within a slot (radix sort for 16-bit keys)
+            key = rr[rows].astype(np.int16) if len(slots) < 1 << 15 else rr[rows]
+            rows = rows[np.argsort(key, kind="stable")]
         else:
             rows = np.zeros(0, np.int64)
-        eth, per = self._expand(rows, slots)
+        eth, per = self._expand(rows)
         if len(rows):
             self._learn(slots, rows, per, eth)
             st.cols["slot"][rows] = -1
-            if not (st.cols["slot"][:n] >= 0).any():
+            if len(rows) == n or not (st.cols["slot"][:n] >= 0).any():
                 st.clear()
         self.episode[slots] += 1
         self.count[slots] = 0
@@ -462,40 +519,38 @@ class Population:
         """Subclasses: episodic learning. ``per`` lists (slot, step rows range, ethogram
         row range) for every slot with steps, in order."""
 
-    def _expand(self, rows: np.ndarray, slots: np.ndarray) -> tuple[Ethogram, list]:
-        """Table 1 rows of the steps ``rows`` (already in output order)."""
+    def _expand(self, rows: np.ndarray) -> tuple[Ethogram, list]:
+        """Table 1 rows of the steps ``rows`` (already in output order): one row per action
+        of A(s), each column gathered once through ``g`` (the step of every output row)."""
         if not len(rows):
             return Ethogram({}), []
         c = self._steps.cols
-        slot = c["slot"][rows]
         s = c["s"][rows]
         n_per = self.n_act[s]
         ends = np.cumsum(n_per)
         starts = ends - n_per
         total = int(ends[-1])
         rep = np.repeat(np.arange(len(rows)), n_per)
-        kpos = np.arange(total) - starts[rep]
+        kpos = np.arange(total) - starts[rep]  # the row's position k in A(s)
+        g = rows[rep]
         s_rep = s[rep]
-        vals = c["vals"][rows]
-        p = vals[rep, kpos]
+        slot_rep = c["slot"][g]
+        p = c["vals"][g, kpos]
         chosen = starts + c["k"][rows]
         r = np.zeros(total)
         r[chosen] = c["r"][rows]
-        r_ref = c["r_ref"][rows][rep]
+        r_ref = c["r_ref"][g]
         if self.decide_by_reward:
             d = (r >= np.nan_to_num(r_ref, nan=-np.inf)).astype(np.int8)
         else:
             d = np.zeros(total, np.int8)
             d[chosen] = 1
-        # one agent label per slot: int64 when all are integers, as a per-object ethogram
-        uniq, inv = np.unique(slot, return_inverse=True)
-        agent = _label_array([self.agent[x] for x in uniq.tolist()])[inv][rep]
         cols: dict[str, np.ndarray] = {
-            "episode": self.episode[slot][rep],
-            "t": c["t"][rows][rep],
-            "agent": agent,
+            "episode": self.episode[slot_rep],
+            "t": c["t"][g],
+            "agent": self._agent_column(c["slot"][rows], slot_rep, rep),
             "s": self.state_labels[s_rep],
-            "pc": c["pc"][rows][rep],
+            "pc": c["pc"][g],
             "a": self.act_labels[s_rep, kpos],
             "p": p,
             "q": p.copy() if self.q_is_p else np.full(total, np.nan),
@@ -504,23 +559,36 @@ class Population:
             "r_ref": r_ref,
         }
         for name in self._steps.extra_names:
-            v = c["x:" + name][rows]
+            v = c["x:" + name]
             if v.dtype.kind in "iub":
-                v = v.astype(np.int64)
+                cols[name] = v[g].astype(np.int64, copy=False)
             elif v.dtype.kind == "f":
-                v = v.astype(float)
+                cols[name] = v[g].astype(float, copy=False)
             else:
-                v = np.asarray([None if x is None else str(x) for x in v.tolist()], dtype=object)
-            cols[name] = v[rep]
-        # per slot: (slot, step rows slice, ethogram rows slice); rows are grouped by slot
+                v = v[rows].tolist()
+                cols[name] = np.asarray([None if x is None else str(x) for x in v], object)[rep]
+        return Ethogram(cols), self._per_slot(c["slot"][rows], starts, ends)
+
+    def _agent_column(self, slot: np.ndarray, slot_rep: np.ndarray, rep: np.ndarray):
+        """The agent label of every row: int64 when all are integers, as a per-object
+        ethogram's, else strings (``_label_array`` over the slots' agents)."""
+        if self._agent_is_int[slot].all():
+            return self._agent_int[slot_rep]
+        uniq, inv = np.unique(slot, return_inverse=True)
+        return _label_array([self.agent[x] for x in uniq.tolist()])[inv][rep]
+
+    def _per_slot(self, slot: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> list:
+        """(slot, step rows slice, ethogram rows slice) per slot, for ``_learn`` (rows are
+        grouped by slot); empty for a population without episodic learning."""
+        if not self._learns:
+            return []
         change = np.flatnonzero(np.diff(slot)) + 1
         b0 = np.concatenate(([0], change))
-        b1 = np.concatenate((change, [len(rows)]))
-        per = [
+        b1 = np.concatenate((change, [len(slot)]))
+        return [
             (int(slot[i]), slice(int(i), int(j)), slice(int(starts[i]), int(ends[j - 1])))
             for i, j in zip(b0.tolist(), b1.tolist())
         ]
-        return Ethogram(cols), per
 
     # -- helpers for the methods ---------------------------------------------------------
     def coverage_of(self, eth: Ethogram, rows: slice, attributes: Sequence[str]):

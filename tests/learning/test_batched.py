@@ -5,8 +5,10 @@ they see the same uniforms; a random problem (fixed A(s) per state, rewards and 
 from per-agent environment streams) is driven through both, with the world's rare
 events in between: knowledge copied from one agent to another between act and observe
 (a bot joining as leader), agents ending their episode early (a swarm dissolving) and
-new agents arriving mid-episode (a swarm forming).  Every episode's stacked ethogram
-must be identical, column by column.
+new agents arriving mid-episode (a swarm forming) with the knowledge the last one to
+leave carried away.  An agent leaves either as the world's batched controllers do
+(``retire``: its rows wait for the episode's one expansion) or by its own ``end``.  Every
+episode's stacked ethogram must be identical, column by column.
 """
 
 from __future__ import annotations
@@ -56,20 +58,27 @@ def _env_step(rng, s, a):
     return round(r, 1), nxt
 
 
-def _drive(name, params, batched, *, decide_by_reward=False, episodes=5, steps=25):
-    """Run the scripted problem; return the list of per-episode ethograms."""
+def _drive(name, params, batched, *, decide_by_reward=False, episodes=5, steps=25,
+           leave="retire"):
+    """Run the scripted problem; return the list of per-episode ethograms (``leave``: how
+    a batched agent leaves mid-episode, ``retire`` or ``end``)."""
     n_agents = 5
     pop = make_population(name, ACTION_SETS, decide_by_reward=decide_by_reward, **params) if batched else None
     ctl: dict[int, object] = {}
     slot: dict[int, int] = {}
+    carried = [None]  # the knowledge of the last agent to leave
 
     def new_agent(i, episode):
         rng = np.random.default_rng(1000 + i)
         if batched:
             slot[i] = pop.alloc(rng, agent=i, episode=episode)
+            if carried[0] is not None:
+                pop.load_knowledge(slot[i], carried[0])
         else:
             c = learning.make(name, rng=rng, agent=i, decide_by_reward=decide_by_reward, **params)
             c.ethogram.episode = episode
+            if carried[0] is not None:
+                c.load_knowledge(carried[0])
             ctl[i] = c
 
     for i in range(n_agents):
@@ -113,11 +122,16 @@ def _drive(name, params, batched, *, decide_by_reward=False, episodes=5, steps=2
                 state[i] = n
             if t == 11 and len(active) > 2:  # an agent leaves mid-episode
                 gone = active.pop(1)
-                if batched:
+                if batched and leave == "retire":
+                    pop.retire(slot[gone])
+                    carried[0] = pop.knowledge(slot.pop(gone))
+                elif batched:
                     ended.append(pop.end([slot[gone]]))
+                    carried[0] = pop.knowledge(slot[gone])
                     pop.release(slot.pop(gone))
                 else:
-                    ended.append(ctl.pop(gone).end_episode())
+                    ended.append(ctl[gone].end_episode())
+                    carried[0] = ctl.pop(gone).knowledge()
             if t == 15 and ep % 2 == 0:  # a new agent arrives
                 new_agent(next_id, ep)
                 active.append(next_id)
@@ -141,10 +155,11 @@ def _same(a: Ethogram, b: Ethogram, where: str) -> None:
             assert (x == y).all(), f"{where}: column {c} differs"
 
 
+@pytest.mark.parametrize("leave", ["retire", "end"])
 @pytest.mark.parametrize("name,params", [*METHODS.items(), *VARIANTS])
-def test_population_matches_per_object_controllers(name, params):
+def test_population_matches_per_object_controllers(name, params, leave):
     ref = _drive(name, params, batched=False)
-    got = _drive(name, params, batched=True)
+    got = _drive(name, params, batched=True, leave=leave)
     assert len(ref) == len(got)
     assert sum(len(e) for e in ref) > 300
     for ep, (a, b) in enumerate(zip(ref, got)):
