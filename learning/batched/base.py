@@ -25,6 +25,7 @@ computed with ``math.exp``.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any, ClassVar, TypeGuard
 
@@ -153,6 +154,40 @@ class _Steps:
         self.n = 0
 
 
+class _Arena:
+    """Memory for the columns of one ethogram, reused by the next once nobody holds it.
+
+    An episode's ethogram at 10,000 bots is ~30 MB; taken fresh from the system each time,
+    its pages cost a fault each, more than the gathers that fill them.  :meth:`start`
+    keeps the block when no array made by :meth:`take` from it is alive any more (a
+    column of an ethogram someone still holds keeps it referenced), else takes a new one:
+    a held ethogram is never overwritten.
+    """
+
+    __slots__ = ("buf", "off")
+
+    def __init__(self) -> None:
+        self.buf = np.zeros(0, np.uint8)
+        self.off = 0
+
+    def start(self, nbytes: int) -> None:
+        """Make room for ``nbytes`` (views of the last block, if any are alive, stay valid)."""
+        if len(self.buf) < nbytes or sys.getrefcount(self.buf) > 2:  # self.buf, the argument
+            self.buf = np.empty(nbytes + nbytes // 4, np.uint8)
+        self.off = 0
+
+    def take(self, n: int, dtype: Any) -> np.ndarray:
+        """An uninitialised array of ``n`` values of ``dtype`` from the block (8-byte aligned;
+        a fresh array when the block is full)."""
+        dt = np.dtype(dtype)
+        nb = n * dt.itemsize
+        if self.off + nb > len(self.buf):
+            return np.empty(n, dt)
+        view = self.buf[self.off : self.off + nb].view(dt)
+        self.off += -(-nb // 8) * 8
+        return view
+
+
 def _is_int(x: Any) -> TypeGuard[int]:
     """An integer label that is not a bool (``_label_array`` keeps such labels int64)."""
     return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
@@ -226,6 +261,7 @@ class Population:
         self._retired: list[int] = []  # slots whose controller is gone, freed at the next end
         self._retired_parts: list[Ethogram] = []  # their ethograms (methods that learn)
         self._steps = _Steps(self.K)
+        self._out, self._scratch = _Arena(), _Arena()  # ethogram columns, temporaries
         self._grow(capacity)
 
     def _index_actions(self, action_sets: Mapping[Hashable, Sequence[Hashable]]) -> None:
@@ -521,7 +557,11 @@ class Population:
 
     def _expand(self, rows: np.ndarray) -> tuple[Ethogram, list]:
         """Table 1 rows of the steps ``rows`` (already in output order): one row per action
-        of A(s), each column gathered once through ``g`` (the step of every output row)."""
+        of A(s), each column gathered once through ``g`` (the step of every output row).
+
+        The numeric columns are laid out in :class:`_Arena` memory that the next episode's
+        ethogram reuses when nobody holds this one any more (fresh pages cost more than the
+        gathers that fill them)."""
         if not len(rows):
             return Ethogram({}), []
         c = self._steps.cols
@@ -530,30 +570,60 @@ class Population:
         ends = np.cumsum(n_per)
         starts = ends - n_per
         total = int(ends[-1])
-        rep = np.repeat(np.arange(len(rows)), n_per)
-        kpos = np.arange(total) - starts[rep]  # the row's position k in A(s)
-        g = rows[rep]
-        s_rep = s[rep]
-        slot_rep = c["slot"][g]
-        p = c["vals"][g, kpos]
+        tmp, out = self._scratch, self._out
+        tmp.start(5 * 8 * total)
+        out.start((11 + len(self._steps.extra_names)) * 8 * total + 8 * 16)
+        rep = tmp.take(total, np.int64)  # the step (0..m-1) of every row
+        rep[:] = 0
+        rep[starts[1:]] = 1
+        np.cumsum(rep, out=rep)
+        kpos = tmp.take(total, np.int64)  # the row's position k in A(s): 0, 1, .., n-1 per step
+        kpos[:] = 1
+        kpos[0] = 0
+        kpos[starts[1:]] = 1 - n_per[:-1]
+        np.cumsum(kpos, out=kpos)
+        g = np.take(rows, rep, out=tmp.take(total, np.int64))  # its row in the step buffer
+        flat = tmp.take(total, np.int64)  # (step row, k) and (state, k) as flat indices
+        K = self.K
+
+        def gather(src: np.ndarray, idx: np.ndarray) -> np.ndarray:
+            if src.dtype.kind == "O":
+                return src[idx]
+            return np.take(src, idx, out=out.take(total, src.dtype))
+
+        np.add(np.multiply(g, K, out=flat), kpos, out=flat)
+        p = gather(c["vals"].reshape(-1), flat)
+        s_rep = np.take(s, rep, out=tmp.take(total, np.int64))
+        np.add(np.multiply(s_rep, K, out=flat), kpos, out=flat)
+        a = gather(self.act_labels.reshape(-1), flat)
+        slot = c["slot"][rows]
+        slot_rep = np.take(slot, rep, out=flat)
         chosen = starts + c["k"][rows]
-        r = np.zeros(total)
+        r = out.take(total, np.float64)
+        r[:] = 0.0
         r[chosen] = c["r"][rows]
-        r_ref = c["r_ref"][g]
+        r_ref = gather(c["r_ref"], g)
         if self.decide_by_reward:
             d = (r >= np.nan_to_num(r_ref, nan=-np.inf)).astype(np.int8)
         else:
-            d = np.zeros(total, np.int8)
+            d = out.take(total, np.int8)
+            d[:] = 0
             d[chosen] = 1
+        if self.q_is_p:
+            q = out.take(total, np.float64)
+            q[:] = p
+        else:
+            q = out.take(total, np.float64)
+            q[:] = np.nan
         cols: dict[str, np.ndarray] = {
-            "episode": self.episode[slot_rep],
-            "t": c["t"][g],
-            "agent": self._agent_column(c["slot"][rows], slot_rep, rep),
-            "s": self.state_labels[s_rep],
-            "pc": c["pc"][g],
-            "a": self.act_labels[s_rep, kpos],
+            "episode": gather(self.episode, slot_rep),
+            "t": gather(c["t"], g),
+            "agent": self._agent_column(slot, slot_rep, rep, gather),
+            "s": gather(self.state_labels, s_rep),
+            "pc": gather(c["pc"], g),
+            "a": a,
             "p": p,
-            "q": p.copy() if self.q_is_p else np.full(total, np.nan),
+            "q": q,
             "r": r,
             "d": d,
             "r_ref": r_ref,
@@ -561,19 +631,19 @@ class Population:
         for name in self._steps.extra_names:
             v = c["x:" + name]
             if v.dtype.kind in "iub":
-                cols[name] = v[g].astype(np.int64, copy=False)
+                cols[name] = gather(v, g) if v.dtype == np.int64 else v[g].astype(np.int64)
             elif v.dtype.kind == "f":
-                cols[name] = v[g].astype(float, copy=False)
+                cols[name] = gather(v, g) if v.dtype == np.float64 else v[g].astype(float)
             else:
                 v = v[rows].tolist()
                 cols[name] = np.asarray([None if x is None else str(x) for x in v], object)[rep]
-        return Ethogram(cols), self._per_slot(c["slot"][rows], starts, ends)
+        return Ethogram(cols), self._per_slot(slot, starts, ends)
 
-    def _agent_column(self, slot: np.ndarray, slot_rep: np.ndarray, rep: np.ndarray):
+    def _agent_column(self, slot: np.ndarray, slot_rep: np.ndarray, rep: np.ndarray, gather):
         """The agent label of every row: int64 when all are integers, as a per-object
         ethogram's, else strings (``_label_array`` over the slots' agents)."""
         if self._agent_is_int[slot].all():
-            return self._agent_int[slot_rep]
+            return gather(self._agent_int, slot_rep)
         uniq, inv = np.unique(slot, return_inverse=True)
         return _label_array([self.agent[x] for x in uniq.tolist()])[inv][rep]
 

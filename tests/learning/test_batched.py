@@ -167,6 +167,28 @@ def test_population_matches_per_object_controllers(name, params, leave):
 
 
 @pytest.mark.parametrize("name", ["irc", "toe"])
+def test_an_ethogram_held_is_not_overwritten_by_the_next(name):
+    # the next expansion reuses the memory of the last ethogram only when nobody holds it
+    pop = make_population(name, ACTION_SETS, **METHODS[name])
+    sl = np.array([pop.alloc(np.random.default_rng(i), agent=i) for i in range(4)])
+    held, copies = [], []
+    for ep in range(3):
+        for t in range(6):
+            s = pop.encode([(i + t + ep) % N_STATES for i in range(4)])
+            pop.act(sl, s)
+            pop.observe(sl, [0.1 * t - ep] * 4, pop.encode([(t + 1) % N_STATES] * 4), t=t + 0.5,
+                        extra={"size": np.arange(4) + ep})
+        eth = pop.end(sl)
+        held.append(eth)
+        copies.append(Ethogram({k: v.copy() for k, v in eth.columns.items()}))
+        pop.end(sl)  # an empty episode between
+        del eth
+    assert len({float(e["r"].sum()) for e in held}) == 3  # the episodes differ
+    for ep, (a, b) in enumerate(zip(held, copies)):
+        _same(a, b, f"{name} episode {ep}")
+
+
+@pytest.mark.parametrize("name", ["irc", "toe"])
 def test_decide_by_reward_matches(name):
     ref = _drive(name, METHODS[name], batched=False, decide_by_reward=True, episodes=3)
     got = _drive(name, METHODS[name], batched=True, decide_by_reward=True, episodes=3)
