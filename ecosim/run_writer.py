@@ -35,6 +35,7 @@ import errno
 import json
 import multiprocessing as mp
 import os
+import pickle
 import signal
 import socket
 import time
@@ -132,7 +133,7 @@ class RunWriter:
         """
         try:
             try:
-                self._conn.send(("close",))
+                _send_msg(self._conn, ("close",))
                 alive = True
             except OSError:
                 alive = False
@@ -184,10 +185,27 @@ class RunWriter:
         if self._error is not None:
             raise WriterError(f"writing the run's files failed: {self._error}")
         try:
-            self._conn.send(msg)
+            _send_msg(self._conn, msg)
         except OSError:
             self._error = self._died()
             raise WriterError(self._error) from None
+
+
+def _send_msg(conn: Connection, msg: tuple) -> None:
+    """Send ``msg`` with its arrays' memory out of band (pickle protocol 5): each column
+    goes straight from its array to the socket, with no pickled copy of an episode on
+    either side (tens of MB at 10,000 bots)."""
+    bufs: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(msg, protocol=5, buffer_callback=bufs.append)
+    conn.send((head, len(bufs)))
+    for b in bufs:
+        conn.send_bytes(b.raw())
+
+
+def _recv_msg(conn: Connection) -> tuple:
+    """A message sent by :func:`_send_msg`."""
+    head, n = conn.recv()
+    return pickle.loads(head, buffers=[conn.recv_bytes() for _ in range(n)])  # noqa: S301
 
 
 def _grow_send_buffer(conn: Connection, size: int = SEND_BUFFER) -> None:
@@ -371,7 +389,7 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
     failed = False
     while True:
         try:
-            msg = conn.recv()
+            msg = _recv_msg(conn)
         except (EOFError, OSError):  # the runner died: leave what is finished readable
             if not failed:
                 try:
