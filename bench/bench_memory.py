@@ -13,7 +13,13 @@ extrapolated growth per hour (the slope times episodes per hour); say so when qu
 A world that empties says little about memory, so the script also prints how active the
 world still is at the end (ethogram rows per episode, bots alive).
 
-    python bench/bench_memory.py [--duration 3600] [--tracemalloc] [--scenario scenarios/storm.yaml]
+``--bots N`` tiles the scenario to N bots as ``bench/bench_ecosim.py`` does (issue 15: peak
+of a 10,000-bot run <= 400 MB in all).  The peak of the simulation and its writer process
+together is sampled every 0.1 s, both as RSS (each process counts the pages they share
+after the fork) and as PSS (shared pages split between them, so counted once).
+
+    python bench/bench_memory.py [--duration 3600] [--tracemalloc] [--bots N]
+                                 [--scenario scenarios/storm.yaml]
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import sys
 import tempfile
+import threading
 import time
 import tracemalloc
 from pathlib import Path
@@ -33,6 +41,9 @@ from ecosim.scenario import load, override
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = os.sysconf("SC_PAGE_SIZE")
+sys.path.insert(0, str(ROOT / "bench"))
+
+from bench_ecosim import _children, _smaps, tiled  # noqa: E402  (bench/ is not a package)
 
 
 def rss_mb() -> float:
@@ -56,9 +67,13 @@ def main() -> None:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "storm.yaml"))
     ap.add_argument("--duration", type=float, default=3600.0)
     ap.add_argument("--tracemalloc", action="store_true", help="also trace the Python heap")
+    ap.add_argument("--bots", type=int, default=None, help="tile the scenario to N bots")
     args = ap.parse_args()
 
-    sc = override(load(args.scenario), duration=args.duration)
+    sc = load(args.scenario)
+    if args.bots:
+        sc = tiled(sc, args.bots)
+    sc = override(sc, duration=args.duration)
     rss: list[float] = []
     heap: list[float] = []
     ends: list[float] = []
@@ -74,14 +89,29 @@ def main() -> None:
     print(f"scenario {sc.name}: {sc.bots.count} bots, "
           f"{sc.duration:g} sim s; load average "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; start RSS {rss_mb():.1f} MB")
+    peak = {"Pss": 0.0, "Rss": 0.0}
+    done = threading.Event()
+
+    def sample_both() -> None:  # this process + its children (the writer), every 0.1 s
+        while not done.wait(0.1):
+            pids = [os.getpid(), *_children(os.getpid())]
+            for field in peak:
+                peak[field] = max(peak[field], sum(_smaps(p, field) for p in pids) / 1024)
+
+    sampler = threading.Thread(target=sample_both, daemon=True)
+    sampler.start()
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         result = Run(sc, out=tmp, on_episode=sample).execute()
     wall = time.perf_counter() - t0
+    done.set()
+    sampler.join()
     n = len(rss)
     per_hour = n / max(result.sim_time, 1e-9) * 3600.0
-    print(f"run {result.status}: {n} episodes over {result.sim_time:.0f} sim s in {wall:.0f} s wall "
-          f"({result.speed:.1f} sim s/wall s)")
+    print(f"run {result.status}: {n} episodes over {result.sim_time:.0f} sim s in {wall:.0f} s "
+          f"wall ({result.speed:.1f} sim s/wall s); load average {os.getloadavg()[0]:.2f}")
+    print(f"peak of simulation + writer together: PSS {peak['Pss']:.0f} MB (shared pages once), "
+          f"RSS {peak['Rss']:.0f} MB (shared pages in each)")
     if n < 10:
         print("too few episodes to fit a slope")
         return
@@ -91,9 +121,9 @@ def main() -> None:
           f"{np.mean(rss[-tenth:]):.1f} MB, peak {max(rss):.1f} MB "
           f"(ru_maxrss {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.1f} MB)")
     rows = [e.rows for e in result.episodes]
-    print(f"activity: ethogram rows per episode first tenth {np.mean(rows[:tenth]):.0f}, last tenth "
-          f"{np.mean(rows[-tenth:]):.0f}; bots alive at the end {result.stats.get('bots_alive')}, "
-          f"lost {result.stats.get('bots_lost')}")
+    print(f"activity: ethogram rows per episode first tenth {np.mean(rows[:tenth]):.0f}, last "
+          f"tenth {np.mean(rows[-tenth:]):.0f}; bots alive at the end "
+          f"{result.stats.get('bots_alive')}, lost {result.stats.get('bots_lost')}")
     print(f"RSS slope after warm-up: {1024 * b:+.3f} ± {1024 * se:.3f} KB per episode "
           f"= {b * per_hour:+.2f} MB per simulated hour ({per_hour:.0f} episodes/h)")
     if heap:
