@@ -13,7 +13,10 @@ Semantics follow the per-object controllers of :mod:`learning.methods` and
   numbers the per-object controller's 4,096-blocks would);
 * an ethogram step is one row of a growing columnar buffer; :meth:`Population.end`
   expands the steps of the given slots into Table 1 rows (one per action of A(s)) in one
-  pass, in the order a per-object run would concatenate them.
+  pass, in the order a per-object run would concatenate them; a controller that stops
+  mid-episode is retired (:meth:`Population.retire`: its learning done at once, its rows
+  expanded with the episode's), and the columns reuse the last ethogram's memory when
+  nobody holds it any more.
 
 Exactness: every update is the same IEEE operation in the same order as the reference;
 numpy's vectorised ``exp`` may differ from
