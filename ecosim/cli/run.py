@@ -44,7 +44,8 @@ EXIT_STATUS = {"complete": 0, "failed": 1, "interrupted": 130}
 TRACKER_DIR = "tracker"
 
 
-def _fail(exc: ScenarioError, filename: str) -> typer.Exit:
+def refuse(exc: ScenarioError, filename: str) -> typer.Exit:
+    """Print every problem of ``exc`` and a count on stderr; the exit (status 2) to raise."""
     for line in exc.problems:
         print(line, file=sys.stderr)
     n = len(exc.problems)
@@ -69,6 +70,19 @@ def prepare(
     """
     text = read_text(file)
     usercode.add_search_paths(file)  # a user's module:Class next to the scenario, or here
+    scenario, located, overrides = _load(file, text, sets, method)
+    scenario = _options(scenario, seed=seed, duration=duration, method=method)
+    _check_sections(scenario, located, overrides, str(file))
+    return scenario, text
+
+
+def _load(file: Path, text: str, sets: list[str] | tuple[str, ...],
+          method: str | None) -> tuple[Scenario, Located, list[ov.Override]]:
+    """The scenario of ``text`` with the ``--set`` items applied, its positions, the items.
+
+    Raises:
+        ScenarioError: every problem of the file (its sections too) and of the items.
+    """
     overrides, problems = ov.parse_all(sets)
     good, more = ov.checked(overrides, Scenario)
     problems += more
@@ -88,6 +102,12 @@ def prepare(
         problems += exc.problems
     if problems:
         raise ScenarioError(list(dict.fromkeys(problems)))
+    return scenario, located, overrides
+
+
+def _options(scenario: Scenario, *, seed: int | None, duration: float | None,
+             method: str | None) -> Scenario:
+    """``scenario`` with ``--seed``, ``--duration`` and ``--method`` applied."""
     changes: dict[str, Any] = {}
     if seed is not None:
         changes["seed"] = seed
@@ -101,35 +121,44 @@ def prepare(
                   f"{', '.join(dropped)}", file=sys.stderr)
         changes["controller.method"] = method
         changes["controller.params"] = kept
-    if changes:
-        try:
-            scenario = override(scenario, **changes)
-        except ScenarioError as exc:  # name the option, not the key it overrides
-            flags = {"seed": "--seed", "duration": "--duration"}
-            raise ScenarioError([
-                next((f"{flag}:{p[len(key) + 1:]}" for key, flag in flags.items()
-                      if p.startswith(f"{key}:")), f"command line: {p}")
-                for p in exc.problems]) from None
+    if not changes:
+        return scenario
+    try:
+        return override(scenario, **changes)
+    except ScenarioError as exc:  # name the option, not the key it overrides
+        flags = {"seed": "--seed", "duration": "--duration"}
+        raise ScenarioError([
+            next((f"{flag}:{p[len(key) + 1:]}" for key, flag in flags.items()
+                  if p.startswith(f"{key}:")), f"command line: {p}")
+            for p in exc.problems]) from None
+
+
+def _check_sections(scenario: Scenario, located: Located, overrides: list[ov.Override],
+                    filename: str) -> None:
+    """The checks after the schema: the controller, the memory, the vision section.
+
+    A section a ``--set`` changed is blamed on that ``--set``: the file's positions would
+    point at the wrong value.
+    """
     touched = {o.path[0] for o in overrides}
-    if "controller" in touched:  # the file's positions would point at the wrong value
+    if "controller" in touched:
         mine = [o for o in overrides if o.path[0] == "controller"]
         bad = controller_problems(scenario.controller, None)
         if bad:
             raise ScenarioError([ov.blame(mine, p.path, p.message) for p in bad])
     else:
-        check_controller(scenario, filename=str(file), located=located)
+        check_controller(scenario, filename=filename, located=located)
     from ecosim.scenario.limits import memory_problems
 
     too_big = memory_problems(scenario, located)
     if too_big:
-        raise ScenarioError([p.format(str(file)) for p in too_big])
+        raise ScenarioError([p.format(filename) for p in too_big])
     if scenario.vision is not None:
         if "vision" in touched:
             _check_vision(scenario.vision, Located(), "--set " + next(
                 o.text for o in reversed(overrides) if o.path[0] == "vision"), positions=False)
         else:
-            _check_vision(scenario.vision, located, str(file))
-    return scenario, text
+            _check_vision(scenario.vision, located, filename)
 
 
 def _section_problems(text: str, filename: str) -> list[str]:
@@ -326,7 +355,7 @@ def run(
         scenario, text = prepare(file, seed=seed, duration=duration, method=method,
                                  sets=sets or ())
     except ScenarioError as exc:
-        raise _fail(exc, str(file)) from None
+        raise refuse(exc, str(file)) from None
     runner = Run(scenario, scenario_text=text, scenario_file=file, out=out,
                  companions=_companions(scenario, text), argv=sys.argv,
                  overrides=list(sets or ()))
@@ -366,7 +395,7 @@ def validate(
     try:
         scenario, _ = prepare(file, method=method, sets=sets or ())
     except ScenarioError as exc:
-        raise _fail(exc, str(file)) from None
+        raise refuse(exc, str(file)) from None
     if print_:
         import yaml
 
@@ -381,7 +410,8 @@ def validate(
 
 
 def docs(
-    out: Annotated[Path | None, typer.Option(help="Where to write (default docs/scenarios.md).")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Where to write (default docs/scenarios.md).")] = None,
 ) -> None:
     """Regenerate docs/scenarios.md from the scenario schema."""
     from ecosim.scenario import docs as scenario_docs

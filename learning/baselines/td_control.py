@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from abc import abstractmethod
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from learning.baselines.tabular import TabularController, check_exploration
-from learning.controller import LastAct, Params, check_range, recall, register
-from learning.errors import NoActionError
+from learning.controller import LastAct, Params, check_range, offered, recall, register
 from learning.ethogram import Ethogram
 
 __all__ = ["QLearning", "Sarsa", "TDParams"]
@@ -60,6 +60,18 @@ class _TDControl(TabularController):
         self._soft = p.exploration == "softmax"
         self._eps, self._tau = float(p.epsilon), float(p.tau)
 
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
+        """Greedy in Q when not exploring; else :meth:`_explore` (the method's own draw)."""
+        if not explore:
+            return self._greedy(self.Q, state, actions)
+        return self._explore(state, offered(state, actions))
+
+    @abstractmethod
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
+        """Draw from the exploring policy over A(s) (``actions``, non-empty)."""
+
     def _select(self, state: Hashable, actions: tuple[Hashable, ...]) -> tuple[Hashable, dict]:
         row = self._row(self.Q, state, actions, self._q0)
         if self._soft:
@@ -68,6 +80,14 @@ class _TDControl(TabularController):
             i, prob = self._epsilon_greedy(row, actions, self._eps)
         self._last = LastAct(state, actions, i, prob)
         return actions[i], row
+
+    def _q_row(self, state: Hashable, action: Hashable) -> dict[Hashable, float]:
+        """Q(state, .), with Q(state, action) = q0 added if the environment chose an action
+        ``act`` never offered here."""
+        row = self.Q.get(state)
+        if row is None or action not in row:
+            row = self._row(self.Q, state, (action,), self._q0)
+        return row
 
     def _policy_value(self, row: dict[Hashable, float]) -> float:
         """E_pi[Q(s', A')] under the current exploring policy (for SARSA's cut episodes)."""
@@ -89,28 +109,12 @@ class QLearning(_TDControl):
 
     name = "q_learning"
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.Q, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
         return self._select(state, actions)[0]
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
-        row = self.Q.get(state)
-        if row is None or action not in row:
-            row = self._row(self.Q, state, (action,), self._q0)
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
+        row = self._q_row(state, action)
         nxt = self.Q.get(next_state)
         v_next = max(nxt.values()) if nxt else 0.0
         r_ref = max(row.values())
@@ -139,19 +143,16 @@ class Sarsa(_TDControl):
         super().__init__(*args, **kwargs)
         self._pending: tuple[Hashable, Hashable, float, Hashable] | None = None
 
-    def _update(self, pending: tuple[Hashable, Hashable, float, Hashable], target_next: float) -> None:
+    def _update(
+        self, pending: tuple[Hashable, Hashable, float, Hashable], target_next: float
+    ) -> None:
         s, a, r, _ = pending
         row = self.Q[s]
         q = row[a]
         row[a] = q + self._alpha * (r + self._gamma * target_next - q)  # Eq. 6.7
         self._pending = None
 
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
-        if not explore:
-            return self._greedy(self.Q, state, actions)
-        actions = actions if type(actions) is tuple else tuple(actions)
-        if not actions:
-            raise NoActionError(f"no actions available in state {state!r}")
+    def _explore(self, state: Hashable, actions: tuple[Hashable, ...]) -> Hashable:
         if self._pending is not None and self._pending[3] != state:
             self._flush(self._pending)
         a, row = self._select(state, actions)
@@ -163,22 +164,11 @@ class Sarsa(_TDControl):
         nxt = self.Q.get(pending[3])
         self._update(pending, self._policy_value(nxt) if nxt else 0.0)
 
-    def observe(
-        self,
-        state: Hashable,
-        action: Hashable,
-        reward: float,
-        next_state: Hashable,
-        *,
-        pc: Hashable | None = None,
-        t: float | None = None,
-        extra: Mapping[str, Any] | None = None,
-    ) -> None:
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
         if self._pending is not None:  # observe without act in between: no A' to use
             self._flush(self._pending)
-        row = self.Q.get(state)
-        if row is None or action not in row:
-            row = self._row(self.Q, state, (action,), self._q0)
+        row = self._q_row(state, action)
         self._pending = (state, action, float(reward), next_state)
         self._record(state, action, reward, row, max(row.values()), pc, t, extra)
 
