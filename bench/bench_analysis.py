@@ -38,7 +38,8 @@ from learning.ethogram import Ethogram, EthogramRecorder
 from learning.records import Manifest, write_ethogram
 
 
-def write_run(run_dir: Path, episodes: int, *, agents: int = 3, steps: int = 15, seed: int = 0) -> None:
+def write_run(run_dir: Path, episodes: int, *, agents: int = 3, steps: int = 15,
+              seed: int = 0) -> None:
     rng = np.random.default_rng(seed)
     manifest = Manifest(run_dir, method="toe", params={"epsilon": 0.1}, seed=seed, kind="ecosystem")
     recs = [EthogramRecorder(i) for i in range(agents)]
@@ -58,7 +59,8 @@ def pandas_loop(run_dir: Path) -> pd.DataFrame:
     files = sorted((run_dir / "ethograms").glob("episode-*.parquet"))
     parts = []
     for f in files:
-        part = pd.read_parquet(f)
+        # the files' own run columns (schema 2) give way to the manifest's, as in analysis.load
+        part = pd.read_parquet(f).drop(columns=["run", "method", "seed"], errors="ignore")
         part["episode"] = int(f.stem.split("-")[1])
         parts.append(part)
     df = pd.concat(parts, ignore_index=True)

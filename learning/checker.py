@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from learning import seeding
 from learning.controller import Controller
 from learning.errors import EcosimError
 from learning.ethogram import CORE_COLUMNS, Ethogram
@@ -177,7 +178,8 @@ def _check_knowledge(ctl: Controller, problem: dict, rng: np.random.Generator,
     name = type(ctl).__name__
     learned = ctl.knowledge()
     if not isinstance(learned, dict) or set(learned) != set(type(ctl).knowledge_fields):
-        raise _fail("knowledge", f"knowledge() returned keys {sorted(learned) if isinstance(learned, dict) else learned!r}, "
+        keys = sorted(learned) if isinstance(learned, dict) else learned
+        raise _fail("knowledge", f"knowledge() returned keys {keys!r}, "
                     f"not knowledge_fields {list(type(ctl).knowledge_fields)}",
                     f"list every learned attribute in `{name}.knowledge_fields`")
     try:
@@ -251,7 +253,7 @@ def check_controller(
     problem = {s: tuple(a) for s, a in (actions or DEFAULT_ACTIONS).items()}
     if not problem or not all(problem.values()):
         raise ValueError("actions: expected a non-empty A(s) for at least one state")
-    rng = np.random.default_rng(seed)
+    rng = seeding.generator(seed)
     decide_by_reward = bool(getattr(ctl.ethogram, "decide_by_reward", False))
     s = next(iter(problem))
     for e in range(max(1, episodes)):

@@ -27,17 +27,21 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from learning.errors import ParameterError, UnknownMethodError
+from learning import seeding
+from learning.errors import NoActionError, ParameterError, UnknownMethodError
 from learning.ethogram import Ethogram, EthogramRecorder
 
 __all__ = [
     "Controller",
     "LastAct",
     "Params",
+    "StepController",
     "check_range",
     "make",
     "method_names",
     "method_reference",
+    "no_action",
+    "offered",
     "param_names",
     "params_for",
     "recall",
@@ -95,7 +99,8 @@ class Params:
             kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
             want = _SIMPLE_TYPES.get(kind)
             v = getattr(self, f.name)
-            if want is None or (isinstance(v, want) and not (isinstance(v, bool) and kind != "bool")):
+            is_bool_for_number = isinstance(v, bool) and kind != "bool"
+            if want is None or (isinstance(v, want) and not is_bool_for_number):
                 continue
             raise ParameterError(f"{f.name!r} must be {kind_article(kind)} (got {v!r})")
 
@@ -174,7 +179,8 @@ class Controller(ABC):
 
     Args:
         params: the method's hyperparameters.
-        rng: the random generator to draw from (the caller owns seeding).
+        rng: the random generator to draw from (the caller owns seeding; without one the
+            controller warns that it is unseeded, :func:`learning.seeding.unseeded`).
         agent: id written in the ethogram's ``agent`` column.
         decide_by_reward: mark ``d`` by ``r >= r_ref`` instead of by the choice.
     """
@@ -193,12 +199,14 @@ class Controller(ABC):
     ) -> None:
         # Any: each method reads the fields of its own Params subclass.
         self.params: Any = params if params is not None else type(self).Params()
-        self.rng = rng if rng is not None else np.random.default_rng()
+        self.rng = rng if rng is not None else seeding.unseeded(f"controller {self.name!r}")
         self.ethogram = EthogramRecorder(agent, decide_by_reward=decide_by_reward)
 
     # -- the protocol ----------------------------------------------------------------
     @abstractmethod
-    def act(self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True) -> Hashable:
+    def act(
+        self, state: Hashable, actions: Sequence[Hashable], *, explore: bool = True
+    ) -> Hashable:
         """Choose one of ``actions`` (A(s)) in ``state``.
 
         With ``explore=False`` return the greedy action of the current estimation policy,
@@ -236,7 +244,8 @@ class Controller(ABC):
         missing = set(self.knowledge_fields) - set(knowledge)
         if missing:
             raise ParameterError(
-                f"knowledge for {self.name!r} lacks {sorted(missing)} (got keys {sorted(knowledge)})"
+                f"knowledge for {self.name!r} lacks {sorted(missing)} "
+                f"(got keys {sorted(knowledge)})"
             )
         for f in self.knowledge_fields:
             setattr(self, f, _copy.deepcopy(knowledge[f]))
@@ -244,11 +253,13 @@ class Controller(ABC):
     def copy(self, *, rng: np.random.Generator | None = None, agent: Hashable | None = None):
         """A new controller of the same method and parameters that knows what this one knows.
 
-        The copy starts a fresh ethogram; it draws from ``rng`` (a fresh stream spawned
-        from this controller's generator when not given) so the two never share a stream.
+        The copy starts a fresh ethogram.  It draws from ``rng`` or, when none is given,
+        from a new stream spawned from this controller's generator (``Generator.spawn``,
+        :func:`learning.seeding.spawn_from`): the two never share a stream, and this
+        controller's own draws do not move.
         """
         if rng is None:
-            rng = np.random.default_rng(self.rng.bit_generator.random_raw(2))
+            rng = seeding.spawn_from(self.rng)
         other = type(self)(
             self.params,
             rng=rng,
@@ -299,6 +310,50 @@ class Controller(ABC):
             raise CheckpointError(f"{path}: {exc}") from None
         ctl.ethogram.episode = blob["episode"]
         return ctl
+
+
+def no_action(state: Hashable) -> NoActionError:
+    """The error of an ``act`` offered no action in ``state`` (A(s) empty)."""
+    return NoActionError(f"no actions available in state {state!r}")
+
+
+def offered(state: Hashable, actions: Sequence[Hashable]) -> tuple[Hashable, ...]:
+    """A(s) as a tuple (``actions`` itself when it is one), for ``act``.
+
+    Raises:
+        NoActionError: A(s) is empty (:func:`no_action`).
+    """
+    actions = actions if type(actions) is tuple else tuple(actions)
+    if not actions:
+        raise no_action(state)
+    return actions
+
+
+class StepController(Controller):
+    """A :class:`Controller` whose learning from a step is the positional hook :meth:`_observe`.
+
+    The built-in methods derive from it, so that the protocol's ``observe`` signature, with
+    its keyword-only ``pc``, ``t`` and ``extra``, is written once, here.
+    """
+
+    def observe(
+        self,
+        state: Hashable,
+        action: Hashable,
+        reward: float,
+        next_state: Hashable,
+        *,
+        pc: Hashable | None = None,
+        t: float | None = None,
+        extra: Mapping[str, Any] | None = None,
+    ) -> None:
+        """Learn from one time step (s, a, r, s') and record it in the ethogram."""
+        self._observe(state, action, reward, next_state, pc, t, extra)
+
+    @abstractmethod
+    def _observe(self, state: Hashable, action: Hashable, reward: float, next_state: Hashable,
+                 pc: Hashable | None, t: float | None, extra: Mapping[str, Any] | None) -> None:
+        """The method's :meth:`observe`: learn from (s, a, r, s'), record the step."""
 
 
 def register(cls: C) -> C:
@@ -369,7 +424,8 @@ def make(
     Args:
         name: one of :func:`method_names` (``random irc rcrc ac acrc mc toe eoe``, the
             textbook baselines, installed ``ecosim.controllers``) or ``"module:Class"``.
-        seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given).
+        seed: seed of a fresh ``numpy.random.Generator`` (ignored when ``rng`` is given;
+            with neither, the controller warns that it is unseeded: :mod:`learning.seeding`).
         rng: the generator to use.
         agent: id for the ethogram's ``agent`` column.
         decide_by_reward: ``d = 1`` when ``r >= r_ref`` instead of by the choice.
@@ -378,8 +434,8 @@ def make(
     """
     cls = method_class(name)
     p = make_params(name, **params)
-    if rng is None:
-        rng = np.random.default_rng(seed)
+    if rng is None and seed is not None:
+        rng = seeding.generator(seed)
     return cls(p, rng=rng, agent=agent, decide_by_reward=decide_by_reward)
 
 

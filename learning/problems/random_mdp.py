@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from learning import seeding
 from learning.controller import check_range
 from learning.errors import ParameterError
 from learning.problems.base import Problem, Transition
@@ -45,7 +46,8 @@ class RandomMDP(Problem):
         horizon: int = 50,
         seed: int = 0,
     ) -> None:
-        for label, v in (("n_states", n_states), ("n_actions", n_actions), ("branching", branching)):
+        counts = (("n_states", n_states), ("n_actions", n_actions), ("branching", branching))
+        for label, v in counts:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ParameterError(f"{label!r} must be an integer >= 1 (got {v!r})")
         self.n_states, self.n_actions = int(n_states), int(n_actions)
@@ -53,7 +55,7 @@ class RandomMDP(Problem):
         self.gamma = check_range("gamma", gamma, 0.0, 1.0, lo_open=True)
         self.horizon = int(horizon)
         self.name = f"mdp{self.n_states}x{self.n_actions}"
-        rng = np.random.default_rng(seed)
+        rng = seeding.generator(seed)
         self._states = tuple(range(self.n_states))
         self._actions = tuple(range(self.n_actions))
         self._table: dict[tuple[int, int], tuple[Transition, ...]] = {}
