@@ -24,7 +24,7 @@ __all__ = ["CellGrid", "TreeIndex", "neighbour_index"]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
-GRID_MIN_POINTS = 500
+GRID_MIN_POINTS = 1000
 _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 #: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
 #: about half the time of the default and answers the same queries
