@@ -107,7 +107,7 @@ class World(Section):
     height: float = Field(1000.0, gt=0, le=1e6,
                           description="Extent north-south (m); y in [0, height].")
     lines: list[PowerLine] = Field(
-        default_factory=_default_lines, max_length=1000,
+        default_factory=_default_lines, max_length=10_000,
         description="Power lines (default: two parallel lines of 6 towers). An empty list is "
                     "allowed, as a control: no tower or wire, so bots only roam, swarm, recharge "
                     "and meet adversaries; lightning (which strikes near lines) and EMF faults "
