@@ -3,7 +3,8 @@
     python docs/build_api.py [OUT]        # default OUT: docs/api (not committed)
 
 Documents the four import packages (``ecosim``, ``learning``, ``vision``, ``analysis``:
-their public names) and the modules a researcher reads beside them (:data:`MODULES`).  Names that a package imports lazily (PEP 562 ``__getattr__``,
+their public names) and the modules a researcher reads beside them (:data:`MODULES`).
+Names that a package imports lazily (PEP 562 ``__getattr__``,
 to keep the command line fast) are resolved first so that pdoc sees them.
 """
 

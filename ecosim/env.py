@@ -106,7 +106,9 @@ def parallel_env(
         if isinstance(max_time, bool) or not isinstance(max_time, (int, float)) or not (
             math.isfinite(max_time) and max_time > 0
         ):
-            raise EnvArgumentError(f"max_time must be a positive number of seconds (got {max_time!r})")
+            raise EnvArgumentError(
+                f"max_time must be a positive number of seconds (got {max_time!r})"
+            )
     if render_mode not in (None, *EcosimParallelEnv.metadata["render_modes"]):
         raise EnvArgumentError(
             f"render_mode {render_mode!r} is not available: use None or 'rgb_array'"

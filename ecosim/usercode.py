@@ -6,8 +6,9 @@ Two things make a ``module:Class`` that is not an installed package work:
   folder to ``sys.path`` (as ``python -m`` or ``python script.py`` would), so a module
   beside the scenario is found.
 * :class:`ecosim.sweep.shipping.ShipModules`: a Dask worker plugin that carries the
-  source of those modules to every worker of a sweep, present and future, local or remote (``--scheduler``): each
-  worker writes them under its local directory and puts that folder first on its
+  source of those modules to every worker of a sweep, present and future, local or
+  remote (``--scheduler``): each worker writes them under its local directory and puts
+  that folder first on its
   ``sys.path``.  Modules of installed packages (``site-packages``, e.g. entry points of
   ``ecosim.controllers``) are not shipped: they must be installed on the workers too.
 """

@@ -18,7 +18,8 @@ def test_problem_prints_file_line_col_key_and_message():
     """A Problem is its printed line and keeps its parts."""
     p = Problem("expected a number (got 'x')", ("world", "size"), "a.yaml:3:5")
     assert p == "a.yaml:3:5: world.size: expected a number (got 'x')"
-    assert (p.message, p.path, p.where) == ("expected a number (got 'x')", ("world", "size"), "a.yaml:3:5")
+    assert (p.message, p.path, p.where) == (
+        "expected a number (got 'x')", ("world", "size"), "a.yaml:3:5")
     assert pickle.loads(pickle.dumps(p)).path == ("world", "size")  # noqa: S301 - our own bytes
 
 

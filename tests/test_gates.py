@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _gate(tool: str, *args: str) -> subprocess.CompletedProcess[str]:
     if importlib.util.find_spec(tool) is None:
-        pytest.skip(f"{tool} is not installed (it is in the [test] extra: pip install -e '.[test]')")
+        pytest.skip(f"{tool} is not installed "
+                    "(it is in the [test] extra: pip install -e '.[test]')")
     return subprocess.run([sys.executable, "-m", tool, *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
 

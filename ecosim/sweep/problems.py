@@ -58,7 +58,8 @@ def prepare_problem(base: str | None, overrides: Mapping[str, Any], *, method: s
     except ValidationError as exc:
         raise KindProblem([(tuple(e["loc"]), e["msg"]) for e in exc.errors()]) from None
     if cfg.problem not in problem_names():
-        raise KindProblem([(("problem",), f"expected one of {', '.join(problem_names())} (got {cfg.problem!r})")])
+        expected = f"expected one of {', '.join(problem_names())} (got {cfg.problem!r})"
+        raise KindProblem([(("problem",), expected)])
     try:
         learning.make(cfg.method, seed=0, **cfg.params)
     except learning.EcosimError as exc:

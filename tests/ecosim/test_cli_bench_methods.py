@@ -21,8 +21,8 @@ ECOSIM = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "ecosim"
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    return subprocess.run([*ECOSIM, *args], cwd=cwd, env=env, check=False, capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run([*ECOSIM, *args], cwd=cwd, env=env, check=False, capture_output=True,
+                          text=True, timeout=300)
 
 
 @pytest.fixture(scope="module")

@@ -65,7 +65,8 @@ class TestOverrideModel:
                 "bots.cout=3", "adversaries.4.count=1", "duration=0", "world.lines.x=1"]))
         lines = info.value.problems
         assert len(lines) == 4
-        assert "--set adversaries.4.count=1: adversaries has 1 item(s): expected an index 0..0 (got 4)" in lines
+        assert ("--set adversaries.4.count=1: adversaries has 1 item(s): "
+                "expected an index 0..0 (got 4)") in lines
         assert "--set duration=0: expected a number > 0 (got 0)" in lines
         assert any(p.startswith("--set world.lines.x=1: world.lines is a list") for p in lines)
 

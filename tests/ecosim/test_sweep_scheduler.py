@@ -17,7 +17,8 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-SWEEP = "name: x\nkind: problem\noverrides: {problem: mdp18x8, episodes: 5}\nseeds: 1\nmethods: {irc: {}}\n"
+SWEEP = ("name: x\nkind: problem\noverrides: {problem: mdp18x8, episodes: 5}\nseeds: 1\n"
+         "methods: {irc: {}}\n")
 
 
 @pytest.fixture

@@ -103,8 +103,9 @@ def test_entry_point_name_works_with_method(tmp_path: Path) -> None:
                   cwd=tmp_path, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "method greedy" in proc.stdout
-    listed = subprocess.run([sys.executable, "-c", "import learning; print(learning.method_names())"],
-                            capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
+    listed = subprocess.run(
+        [sys.executable, "-c", "import learning; print(learning.method_names())"],
+        capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
     assert "'greedy'" in listed.stdout
 
 

@@ -220,7 +220,8 @@ def test_dormant_bot_wakes_in_sunlight():
     """A shut-down bot recharging in sunlight wakes at wake_charge and is not removed."""
     sim = Simulation(quiet(1, bots={"wake_charge": 0.1, "solar_recharge": 0.1}))
     sim.bots.charge[0] = 0.0
-    sim.bots.energy(0.1, 0.0, 0.0)  # shuts down in the dark (in sunlight its cells would keep it up)
+    # shuts down in the dark (in sunlight its cells would keep it up)
+    sim.bots.energy(0.1, 0.0, 0.0)
     assert sim.bots.dormant[0]
     for k in range(1, 40):
         sim.bots.energy(0.1, 1.0, 0.1 * k)

@@ -62,7 +62,8 @@ def test_events_carry_positions_and_ids(lively) -> None:
 
 
 def test_trajectory_swarm_leader_state_action(lively) -> None:
-    """Each swarm has one leader per sample; lone bots are state 17; a member's (s, a) was chosen."""
+    """Each swarm has one leader per sample; lone bots are state 17; a member's (s, a) was
+    chosen."""
     _, recs, _, tr = lively
     bots = tr[tr["kind"] == "bot"]
     members = bots[bots["swarm"].notna()]

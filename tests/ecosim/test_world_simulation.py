@@ -246,7 +246,8 @@ def test_ethogram_steps_follow_tables_5_to_7():
 
 
 def test_tower_is_due_at_the_instant_its_watcher_wakes():
-    """A tower inspected at 23 * 0.2 s is due at last + interval although (t0 + 60) - t0 < 60 in floats."""
+    """A tower inspected at 23 * 0.2 s is due at last + interval although
+    (t0 + 60) - t0 < 60 in floats."""
     sim = Simulation(Scenario(adversaries=[], storms={"rate": 0}, emf={"fault_rate": 0}))
     t0 = 23 * 0.2
     assert (t0 + 60.0) - t0 < 60.0  # the rounding that made the watcher spin forever

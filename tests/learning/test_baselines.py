@@ -90,7 +90,8 @@ def test_gradient_bandit_finds_the_best_arm() -> None:
         ("mc_wis", {"epsilon": 0.0}, r"'epsilon' must be in \(0, 1\] \(got 0.0\)"),
         ("ac_td", {"alpha_v": "fast"}, r"'alpha_v' must be a number in \(0, 1\] \(got 'fast'\)"),
         ("gradient_bandit", {"baseline": "yes"}, r"'baseline' must be true or false \(got 'yes'\)"),
-        ("mc_wis", {"beta": 0.1}, r"mc_wis: unknown parameter\(s\) 'beta'; known: epsilon, gamma, q0"),
+        ("mc_wis", {"beta": 0.1},
+         r"mc_wis: unknown parameter\(s\) 'beta'; known: epsilon, gamma, q0"),
     ],
 )
 def test_parameters_are_validated(name: str, params: dict, message: str) -> None:

@@ -121,7 +121,8 @@ def test_make_resolves_module_class_and_params():
     assert isinstance(ctl, Greedy) and ctl.params.epsilon == 0.2
     with pytest.raises(learning.ParameterError, match="'epsilon' must be a number"):
         learning.make("greedy_controller:Greedy", epsilon="fast")
-    with pytest.raises(learning.UnknownMethodError, match="expected a subclass of learning.Controller"):
+    with pytest.raises(learning.UnknownMethodError,
+                       match="expected a subclass of learning.Controller"):
         learning.make("greedy_controller:math")
     with pytest.raises(learning.UnknownMethodError, match="cannot import module 'nowhere'"):
         learning.make("nowhere:Greedy")

@@ -84,7 +84,8 @@ def test_an_old_pickle_loads_only_when_trusted(tmp_path: Path) -> None:
     path.write_bytes(pickle.dumps(old))
     with pytest.raises(CheckpointError):
         Controller.load(path)
-    assert Controller.load(path, trust=True, rng=np.random.default_rng(0)).knowledge() == ctl.knowledge()
+    loaded = Controller.load(path, trust=True, rng=np.random.default_rng(0))
+    assert loaded.knowledge() == ctl.knowledge()
 
 
 def _bad_files(tmp_path: Path) -> dict[str, Path]:

@@ -181,7 +181,8 @@ class TestMC:
         assert ("s0", "y") not in ctl.Q and ("s0", "y") not in ctl.log_W
         assert ctl.Q[("s1", "y")] == 2.0
         w = math.exp(ctl.log_W[("s1", "y")])
-        assert w == pytest.approx(1 / 0.75)  # Alg. 6: product over k = t+1 .. T-1 (Eq. 36 would start at k = t)
+        # Alg. 6: product over k = t+1 .. T-1 (Eq. 36 would start at k = t)
+        assert w == pytest.approx(1 / 0.75)
 
 
 class TestTOE:

@@ -211,7 +211,8 @@ class TestFastPath:
 
     def test_integer_actions_with_gaps(self):
         """Only the actions present appear, and each block maps to its own action."""
-        cols = {"s": np.array([0, 0, 1, 1]), "a": np.array([1, 7, 1, 40]), "d": np.array([1, 0, 1, 0])}
+        cols = {"s": np.array([0, 0, 1, 1]), "a": np.array([1, 7, 1, 40]),
+                "d": np.array([1, 0, 1, 0])}
         res = rs.ethogram_coverage(cols, ["s", "a"])
         assert res.action_map() == {1: 0.5, 7: 0.0, 40: 0.0}
         assert res.actions[res.block_action[res.block]].tolist() == [1, 7, 1, 40]
