@@ -7,7 +7,8 @@ deciding swarm, each ``Transitions`` event (the steps the world closed together)
 ``observe``, an episode's end one ``end`` that expands every swarm's ethogram rows at once
 (a swarm that ended during the episode is retired: its rows wait for that one expansion,
 first, as the per-object path concatenates them).  Rare events (formation, join, leave,
-end) touch one slot each.  The results are those of the per-object path exactly: each slot draws from the stream its controller would have had
+end) touch one slot each.  The results are those of the per-object path exactly: each slot
+draws from the stream its controller would have had
 (spawned from the ``swarms`` seed sequence in the order swarms form), and the golden
 test and ``tests/ecosim/test_batched_world.py`` hold both paths to the same ethograms.
 

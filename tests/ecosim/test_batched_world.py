@@ -21,7 +21,8 @@ from ecosim.world.agents import Controllers
 
 ROOT = Path(__file__).resolve().parents[2]
 FAST = ["irc", "toe"]
-OTHERS = ["rcrc", "ac", "acrc", "mc", "eoe", "q_learning", "sarsa", "mc_wis", "gradient_bandit", "ac_td"]
+OTHERS = ["rcrc", "ac", "acrc", "mc", "eoe", "q_learning", "sarsa", "mc_wis", "gradient_bandit",
+          "ac_td"]
 
 
 def _episodes(method: str, batched: bool, seconds: float):

@@ -63,7 +63,8 @@ def _drive(name, params, batched, *, decide_by_reward=False, episodes=5, steps=2
     """Run the scripted problem; return the list of per-episode ethograms (``leave``: how
     a batched agent leaves mid-episode, ``retire`` or ``end``)."""
     n_agents = 5
-    pop = make_population(name, ACTION_SETS, decide_by_reward=decide_by_reward, **params) if batched else None
+    pop = (make_population(name, ACTION_SETS, decide_by_reward=decide_by_reward, **params)
+           if batched else None)
     ctl: dict[int, object] = {}
     slot: dict[int, int] = {}
     carried = [None]  # the knowledge of the last agent to leave
