@@ -322,7 +322,7 @@ def _title(fam: Family, metric: str, num: int | None, methods: list[str]) -> tup
 def _pairs(fam: Family, metric: str, methods: list[str]) -> list[tuple[str, str, Claim | None]]:
     """(a, b, claim) compared in a figure: its claims, else every pair of its methods."""
     claims = fam.claims if metric == "reward_norm" else ()
-    pairs = [(c.a, c.b, c) for c in claims] or [
+    pairs: list[tuple[str, str, Claim | None]] = [(c.a, c.b, c) for c in claims] or [
         (methods[i], methods[j], None) for i in range(len(methods))
         for j in range(i + 1, len(methods))]
     if metric != "reward_norm":  # described, not judged: the claims' pairs without verdict

@@ -72,6 +72,8 @@ def approximations(table: pd.DataFrame, attributes: Sequence[str] = ATTRIBUTES, 
     nu_bar = (rs.average_coverage(t, [c for c in attributes if c != action], decision=decision,
                                   action=action, by_action=True)
               if len(t) else pd.Series(dtype=float))
+    if isinstance(nu_bar, float):  # by_action=True gives a Series per action
+        raise TypeError("average_coverage(by_action=True) returned a float")
     in_lower = np.zeros(len(t), bool)
     in_lower[lower] = True
     in_upper = np.zeros(len(t), bool)

@@ -286,7 +286,8 @@ class Run:
             if len(ethogram) == 0 and self._schema is None:
                 self._pending_empty.append(summary.index)  # written once a schema is known
             else:
-                table = ethogram if len(ethogram) else self._schema.empty_table()
+                table = (ethogram if len(ethogram) or self._schema is None
+                         else self._schema.empty_table())
                 if self._schema is None:
                     self._schema = _arrow_schema(ethogram)
                     for i in self._pending_empty:
@@ -379,11 +380,17 @@ class Run:
         self._finish_manifest(manifest, result, tb)
         return result
 
+    def _dir(self) -> Path:
+        """The run directory, which :meth:`execute` makes first."""
+        if self.run_dir is None:
+            raise RuntimeError("the run directory is made at the start of execute()")
+        return self.run_dir
+
     def _manifest(self, sim: Any) -> Manifest:
         """The run's manifest, started: what was asked for (its outcome comes at the end)."""
         sc = self.scenario
         return Manifest(
-            self.run_dir,
+            self._dir(),
             scenario=sc.name,
             scenario_file=self.scenario_file,
             scenario_text=self.scenario_text,
@@ -406,7 +413,7 @@ class Run:
         sc = self.scenario
         try:
             for name, start in self.companion_starters.items():
-                companions[name] = start(self.run_dir)
+                companions[name] = start(self._dir())
             sim.run(until=sc.duration, on_episode=self._on_episode,
                     on_progress=self._progress(on_progress))
             self._sim_time = max(self._sim_time, float(sc.duration))
@@ -429,7 +436,7 @@ class Run:
             reason = result.reason
             result.status = "failed"
             result.reason = (f"{reason + '; ' if reason else ''}the manifest could not be "
-                             f"written: {describe_error(exc, self.run_dir)}")
+                             f"written: {describe_error(exc, result.run_dir)}")
 
     def _outcome(self, result: RunResult) -> dict[str, Any]:
         """The manifest's counts and timings of a finished run."""

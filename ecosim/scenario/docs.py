@@ -12,7 +12,7 @@ import sys
 import types
 import typing
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, cast
 
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
@@ -87,7 +87,8 @@ def _range(info: FieldInfo) -> str:
 
 def _default(info: FieldInfo) -> str:
     if info.default_factory is not None:
-        value = info.default_factory()
+        # The schema's factories take no argument (none reads the validated data).
+        value = cast(Callable[[], Any], info.default_factory)()
     elif info.default is PydanticUndefined:
         return "**required**"
     else:

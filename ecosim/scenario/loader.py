@@ -21,6 +21,7 @@ from pathlib import Path as FsPath
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from ecosim.errors import ScenarioError
 from ecosim.scenario.yamlpos import Located, Path, Problem, parse
@@ -95,7 +96,7 @@ def _clean_loc(loc: tuple[Any, ...]) -> Path:
     return tuple(p for p in loc if isinstance(p, int) or "[" not in str(p))
 
 
-def _describe(err: dict[str, Any], model_cls: type[BaseModel]) -> tuple[Path, str, bool]:
+def _describe(err: ErrorDetails, model_cls: type[BaseModel]) -> tuple[Path, str, bool]:
     """(key path, message, points at the key) for one pydantic error."""
     path = _clean_loc(err["loc"])
     kind = err["type"]

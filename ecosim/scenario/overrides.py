@@ -250,17 +250,18 @@ def to_nested(overrides: Iterable[Override]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     problems = []
     for o in overrides:
-        if any(isinstance(k, int) for k in o.path):
+        keys = [k for k in o.path if isinstance(k, str)]
+        if len(keys) != len(o.path):
             problems.append(o.problem("a sweep's --set cannot index a list; set the whole "
                                       "list instead (e.g. --set 'adversaries=[{count: 1}]')"))
             continue
         node = out
-        for key in o.path[:-1]:
+        for key in keys[:-1]:
             node = node.setdefault(key, {})
             if not isinstance(node, dict):
                 break
         else:
-            node[o.path[-1]] = _merge(node.get(o.path[-1]), o.value)
+            node[keys[-1]] = _merge(node.get(keys[-1]), o.value)
     if problems:
         raise ScenarioError(problems)
     return out
