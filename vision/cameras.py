@@ -246,6 +246,8 @@ def open_camera(
         )
     if kind == "file":
         return FileCamera(str(arg))
+    if not isinstance(arg, int):  # parse_source gives a device's index as an int
+        raise TypeError(f"camera source {source!r}: no device index")
     spec = rig or RigSpec()
     return DeviceCamera(
         int(arg), width=spec.width, height=spec.height, fps=fps, stall_timeout=stall_timeout

@@ -19,7 +19,7 @@ from vision.emulator import EmulatedController
 from vision.errors import CameraError, VisionError
 from vision.motion import MotionDetector
 from vision.rig import RigSpec
-from vision.servo import Servo, ServoSpec, open_servo
+from vision.servo import MaestroServo, Servo, ServoSpec, open_servo
 
 __all__ = ["Devices", "check_simulated_time", "open_devices"]
 
@@ -132,12 +132,12 @@ def _open_servo(
     beat = {"heartbeat_s": s.heartbeat_s} if s.protocol == "maestro" else {}
     servo = open_servo(port, s.protocol, spec, channel=s.channel, baudrate=s.baudrate, **beat)
     opened.append(servo)
-    if s.protocol == "maestro" and s.maestro_speed:
+    if isinstance(servo, MaestroServo) and s.maestro_speed:  # s.protocol == "maestro"
         servo.set_speed(s.maestro_speed)
     servo.neutral()
     if emulator is not None:
         emulator.drain()
-    if beat:  # a frozen or absent Maestro is found before the run starts
+    if isinstance(servo, MaestroServo):  # a frozen or absent Maestro is found before the run
         servo.check_responds()
     return servo, emulator
 

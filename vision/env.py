@@ -36,11 +36,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import gymnasium
 import numpy as np
+import simpy.rt
 from gymnasium import spaces
 
 from learning import seeding
@@ -49,6 +50,7 @@ from vision.decisions import Decision, DecisionPoints, Frame
 from vision.devices import Devices, open_devices
 from vision.draw import draw_tracking
 from vision.errors import ConfigError, VisionError
+from vision.motion import Motion
 from vision.tracker import TRACKER_STREAMS
 
 __all__ = ["ENV_ID", "TrackerEnv"]
@@ -95,13 +97,19 @@ class TrackerEnv(gymnasium.Env):
         self.actions = tuple(float(a) for a in self.cfg.actions_deg)
         self._dev: Devices | None = None
         self._open(0)
-        self.W = self._dev.W
+        self.W = self._devices().W
         self.LOST = self.W
         self.observation_space = spaces.Discrete(self.W + 1)
         self.action_space = spaces.Discrete(len(self.actions))
         self.metadata = {**self.metadata, "render_fps": int(round(self.cfg.camera.fps))}
 
     # -- devices and clock --------------------------------------------------------------
+    def _devices(self) -> Devices:
+        """The open devices (``reset`` opens them again after ``close``)."""
+        if self._dev is None:
+            raise RuntimeError("the env is closed: call reset() first")
+        return self._dev
+
     def _open(self, seed: int) -> None:
         """(Re)open the devices with every stream spawned from ``seed`` (as the tracker)."""
         if self._dev is not None:
@@ -112,16 +120,19 @@ class TrackerEnv(gymnasium.Env):
         self._period = 1.0 / d.camera.fps
         self._prev = d.camera.read(d.env.now)
         self._frame = self._prev
-        self._m = None
+        self._m: Motion | None = None
+        self._s: int  # the last decision point's state, set by reset()
         self._decision: Decision | None = None  # the decision point the next action acts on
         self._dir = 0
         self._x = math.nan
         self._episode = -1
-        if not self.ftrt:
-            d.env.sync()
+        if not self.ftrt:  # a real-time clock
+            cast(simpy.rt.RealtimeEnvironment, d.env).sync()
 
     def _close_devices(self) -> None:
         d, self._dev = self._dev, None
+        if d is None:
+            return
         try:
             d.servo.neutral()
         except VisionError:
@@ -130,7 +141,7 @@ class TrackerEnv(gymnasium.Env):
 
     def _tick(self) -> Frame:
         """One frame: wait for it (simulated or wall clock), measure motion (Eq. 19-20)."""
-        d = self._dev
+        d = self._devices()
         env = d.env
         env.run(until=env.now + self._period)
         frame = d.camera.read(env.now)
@@ -143,7 +154,7 @@ class TrackerEnv(gymnasium.Env):
         """Frames until a decision point, the target lost, or the episode's end:
         (state, reward or None, episode over)."""
         while True:
-            if self._points.episode_over(self._dev.env.now):
+            if self._points.episode_over(self._devices().env.now):
                 return self.LOST if math.isnan(self._x) else self._s, None, True
             f = self._tick()
             if f.decision is not None:
@@ -152,7 +163,10 @@ class TrackerEnv(gymnasium.Env):
                 return d.s, d.r, False  # Alg. 1 state, Eq. 21 reward
             if f.lost is not None:
                 self._decision, self._x, self._dir = None, math.nan, 0
-                return self.LOST, -self.cfg.reward.lost_penalty, False  # §14: target lost
+                penalty = self.cfg.reward.lost_penalty
+                if penalty is None:  # DecisionPoints reports a loss only with a lost_penalty
+                    raise RuntimeError("a lost target with no reward.lost_penalty")
+                return self.LOST, -penalty, False  # §14: target lost
 
     # -- Gymnasium ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -161,7 +175,7 @@ class TrackerEnv(gymnasium.Env):
         if seed is not None or self._dev is None:
             self._open(0 if seed is None else int(seed))
         self._episode += 1
-        self._points.start_episode(self._dev.env.now)
+        self._points.start_episode(self._devices().env.now)
         self._decision, self._x, self._dir, self._s = None, math.nan, 0, self.LOST
         s, _, _ = self._run_to_decision()
         return np.int64(s), self._info(lost=False)
@@ -178,13 +192,13 @@ class TrackerEnv(gymnasium.Env):
             )
         if self._decision is not None:  # no target: nothing to pan toward
             i = int(action)
-            self._points.act(self._decision, i, self.actions[i], self._dev.env.now)
+            self._points.act(self._decision, i, self.actions[i], self._devices().env.now)
         s, r, over = self._run_to_decision()
         lost = s == self.LOST and r is not None
         return np.int64(s), float(r or 0.0), False, over, self._info(lost=lost)
 
     def _info(self, *, lost: bool) -> dict[str, Any]:
-        d = self._dev
+        d = self._devices()
         return {
             "t": float(d.env.now),
             "episode": self._episode,
@@ -201,7 +215,7 @@ class TrackerEnv(gymnasium.Env):
         frame = self._frame
         x = None if math.isnan(self._x) else self._x
         y = None if self._m is None else self._m.y_bar
-        cap = f"s={int(self._s)} pan={self._dev.servo.angle:+.1f}"
+        cap = f"s={int(self._s)} pan={self._devices().servo.angle:+.1f}"
         out = draw_tracking(frame, x, y, self._dir or None, caption=cap)
         return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
 

@@ -60,7 +60,7 @@ class TrackerRecorder:
         self.path = check_record_path(path)
         self.tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp.mp4")
         self.frames = 0
-        self._out = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
+        self._out = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter.fourcc(*"mp4v"), float(fps),
                                     (int(width), int(height)))
         if not self._out.isOpened():
             raise VisionError(f"--record {self.path}: OpenCV could not open an mp4 writer")

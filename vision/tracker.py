@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pyarrow as pa
@@ -184,10 +184,16 @@ class Tracker:
         self.points = DecisionPoints(c, d, self.rng_episodes)
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
         if self.record is not None:
-            self.recorder = TrackerRecorder(self.record, self.camera.fps, self.W,
+            self.recorder = TrackerRecorder(self.record, d.camera.fps, self.W,
                                             c.camera.height)
         # Whole-degree steps are int labels (int64 in the ethogram); others are written as text.
         self.actions = tuple(int(a) if float(a).is_integer() else float(a) for a in c.actions_deg)
+
+    def _devices(self) -> Devices:
+        """The open devices (``_open`` opens them before the loop runs)."""
+        if self.dev is None:
+            raise RuntimeError("the tracker's devices are not open")
+        return self.dev
 
     def _scheduler(self) -> str:
         """Ask for SCHED_FIFO (threads started later inherit it); where refused, nice -10;
@@ -212,7 +218,7 @@ class Tracker:
     def _loop(self, env: simpy.Environment, duration: float, writer: _Writer):
         """Frame ticks at the camera's rate until ``duration``; each finished episode to
         ``writer``."""
-        cam, rt = self.camera, not self.ftrt
+        cam, rt = self._devices().camera, not self.ftrt
         period = 1.0 / cam.fps
         n_ticks = int(math.floor(duration * cam.fps + 1e-9))
         self._disconnect_at = self.cfg.servo.disconnect_after_s if self.emulator else None
@@ -227,7 +233,8 @@ class Tracker:
         for _tick in range(1, n_ticks):
             yield env.timeout(period)
             now = env.now
-            due = self._note_lateness(env) if rt else 0.0
+            # rt: open_devices made a RealtimeEnvironment
+            due = self._note_lateness(cast(simpy.rt.RealtimeEnvironment, env)) if rt else 0.0
             if self.stop is not None and self.stop.is_set():
                 raise KeyboardInterrupt
             self._inject_fault(now)
@@ -252,13 +259,15 @@ class Tracker:
         return due
 
     def _inject_fault(self, now: float) -> None:
-        if self._disconnect_at is not None and now >= self._disconnect_at:
+        if (self._disconnect_at is not None and now >= self._disconnect_at
+                and self.emulator is not None):  # _disconnect_at is set only with an emulator
             self.emulator.disconnect()
             self._disconnect_at = None
 
     def _on_frame(self, now: float) -> None:
         """One frame: measure motion (Eq. 19-20), then act on what the frame brought."""
-        frame = self.camera.read(now)
+        d = self._devices()
+        frame = d.camera.read(now)
         m = self.detector.measure(self._prev, frame)
         self._prev = frame
         self.counts["frames"] += 1
@@ -267,10 +276,12 @@ class Tracker:
             self.counts["camera_moving_frames"] += 1
         if m.seen:
             self.counts["motion_frames"] += 1
-        angle = self.servo.angle  # before this frame's pan or search
+        angle = d.servo.angle  # before this frame's pan or search
         f = self.points.frame(now, m)
         if f.lost is not None:  # §14: punish the action after which the target was lost
             penalty = self.cfg.reward.lost_penalty
+            if penalty is None:  # DecisionPoints reports a loss only with a lost_penalty
+                raise RuntimeError("a lost target with no reward.lost_penalty")
             self.ctl.observe(f.lost.s, f.lost.a, -penalty, LOST, t=f.lost.t)
             self.rewards.append((now, -penalty))
             self.counts["lost"] += 1
@@ -284,7 +295,7 @@ class Tracker:
 
     def _watch_truth(self) -> None:
         """The synthetic rig's true target position: in view, and its Eq. 21 reward."""
-        truth = self.camera.truth()
+        truth = self._devices().camera.truth()
         if truth is None:
             return
         tx, W = truth[0], self.W
@@ -296,11 +307,12 @@ class Tracker:
         """A decision point: the previous action learns its reward; the next pan step."""
         if d.rewarded is not None:
             p = d.rewarded
-            extra = {"x_bar": d.x, "pan": self.servo.angle}
+            extra = {"x_bar": d.x, "pan": self._devices().servo.angle}
             self.ctl.observe(p.s, p.a, d.r, d.s, t=p.t, extra=extra)
             self.rewards.append((now, d.r))
         a = self.ctl.act(d.s, self.actions)
-        self.points.act(d, a, float(a), now)  # a: the step in degrees, as its label
+        # a: the step in degrees (one of self.actions, int or float), as its label
+        self.points.act(d, a, float(cast(float, a)), now)
         self.counts["decisions"] += 1
 
     def _end_episode(self, now: float, writer: _Writer) -> None:
@@ -369,7 +381,8 @@ class Tracker:
         )
         if not all(isinstance(a, int) for a in self.actions):
             writer.empty_types["a"] = pa.string()
-        proc = self.env.process(self._loop(self.env, duration, writer))
+        env = self._devices().env
+        proc = env.process(self._loop(env, duration, writer))
         if not self.ftrt:
             # start-up objects are frozen out of the collector's reach, and the cyclic
             # collector runs only between episodes (no pause of it lands on a tick)
@@ -377,8 +390,8 @@ class Tracker:
             gc.freeze()
             gc.disable()
             self._gc_off = True
-            self.env.sync()
-        self.env.run(until=proc)
+            cast(simpy.rt.RealtimeEnvironment, env).sync()  # not ftrt: a real-time clock
+        env.run(until=proc)
 
     def _shut_down(self, status: str, reason: str | None) -> tuple[str, str | None]:
         """Collector back on, servo to neutral, every device and file closed; a fault
