@@ -159,7 +159,8 @@ def _override(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     problems = []
     for key, value in overrides.items():
         *parents, last = key.split(".")
-        node, seen = data, []
+        node: dict[str, Any] | None = data
+        seen: list[str] = []
         for p in parents:
             child = node.get(p) if isinstance(node, dict) else None
             if not isinstance(child, dict):
@@ -198,7 +199,7 @@ class EcosimParallelEnv(ParallelEnv):
             knowledge that travels with bots (App. A), as ``ecosim run`` does.
     """
 
-    metadata = {"name": "ecosim_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+    metadata: dict[str, Any] = {"name": "ecosim_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
     def __init__(self, scenario: Scenario, *, max_time: float, illegal_actions: str = "raise",
                  render_mode: str | None = None):
@@ -216,12 +217,13 @@ class EcosimParallelEnv(ParallelEnv):
         self._row: dict[int, int] = {}
         self._last: dict[int, tuple[int, int, int]] = {}  # swarm -> (s, pc, a) of its last step
         self._episode = 0
+        self._size_space = spaces.Discrete(scenario.bots.swarm.max_size + 1)
         self._obs_space = spaces.Dict(
             {
                 "state": spaces.Discrete(T.N_STATES),
                 "pc": spaces.Discrete(len(T.PC)),
                 "action_mask": spaces.Box(0, 1, (12,), np.int8),
-                "size": spaces.Discrete(scenario.bots.swarm.max_size + 1),
+                "size": self._size_space,
                 "charge": spaces.Box(0.0, 1.0, (1,), np.float32),
             }
         )
@@ -300,26 +302,31 @@ class EcosimParallelEnv(ParallelEnv):
         self.world = None
 
     # -- inside -----------------------------------------------------------------------
+    def _live_world(self) -> World:
+        """The world of the current run (``reset`` makes it)."""
+        if self.world is None:
+            raise RuntimeError("call reset() first")
+        return self.world
+
     def _next(self, ended: list[dict[str, Any]]) -> set[str]:
         """Advance to a batch with deciding swarms (or the end); update the agents; the
         agents that ceased to exist on the way."""
         gone: set[str] = set()
         new: list[str] = []
         while True:
-            batch = self.world.advance()
+            batch = self._live_world().advance()
             events = [] if batch is None else batch.events
             self.events.extend(events)
             for ev in events:
-                kind = type(ev)
-                if kind is Formed:
+                if type(ev) is Formed:
                     new.append(agent_name(ev.swarm))
-                elif kind is Ended:
+                elif type(ev) is Ended:
                     name = agent_name(ev.swarm)
                     if name in new:
                         new.remove(name)  # formed and gone between two steps: never seen
                     else:
                         gone.add(name)
-                elif kind is EpisodeEnded:
+                elif type(ev) is EpisodeEnded:
                     ended.append(
                         {"index": ev.index, "start": ev.start, "end": ev.end,
                          "mean_reward": None if math.isnan(ev.mean_reward) else ev.mean_reward}
@@ -336,7 +343,9 @@ class EcosimParallelEnv(ParallelEnv):
         return gone
 
     def _actions(self, actions: Mapping[str, Any]) -> np.ndarray:
-        batch, reg = self._batch, self.world.registry
+        batch, reg = self._batch, self._live_world().registry
+        if batch is None:  # step() calls this only while swarms decide
+            raise RuntimeError("no swarm decides: the run is over")
         out = np.empty(len(batch), np.int64)
         for i, (sid, s) in enumerate(zip(batch.swarms.tolist(), batch.s.tolist())):
             name = agent_name(sid)
@@ -354,9 +363,9 @@ class EcosimParallelEnv(ParallelEnv):
             if sw is not None and sw.busy and sid in self._last:
                 s, _, last = self._last[sid]
                 self._legal(a, s, value, self._busy_mask(last))
-        for sid, s, pc, a in zip(batch.swarms.tolist(), batch.s.tolist(), batch.pc.tolist(),
-                                 out.tolist()):
-            self._last[sid] = (s, pc, a)
+        for sid, s, pc, act in zip(batch.swarms.tolist(), batch.s.tolist(), batch.pc.tolist(),
+                                   out.tolist()):
+            self._last[sid] = (s, pc, act)
         return out
 
     def _legal(self, agent: str, s: int, value: Any, mask: np.ndarray) -> int:
@@ -385,17 +394,18 @@ class EcosimParallelEnv(ParallelEnv):
 
     def _observe(self, agent: str) -> dict[str, Any]:
         sid = _swarm_id(agent)
-        sw = self.world.registry.swarms.get(sid)
+        world = self._live_world()
+        sw = world.registry.swarms.get(sid)
         b = self._batch
         if sw is None:  # gone: a terminal observation (state 17: not in a swarm)
             return self._obs(17, T.PC["alone"], _NO_MASK, 0, 0.0)
         i = self._row.get(sid)
-        if i is not None:
+        if i is not None and b is not None:  # _row is empty when there is no batch
             return self._obs(int(b.s[i]), int(b.pc[i]), b.mask[i], int(b.size[i]),
                              float(b.charge[i]))
         # busy: the state of the decision that started the climb, "carry on" only
         s, pc, a = self._last[sid]
-        charge = float(self.world.bots.charge[sw.members].mean())
+        charge = float(world.bots.charge[sw.members].mean())
         return self._obs(s, pc, self._busy_mask(a), len(sw.members), charge)
 
     def _obs(self, s: int, pc: int, mask: np.ndarray, size: int, charge: float) -> dict[str, Any]:
@@ -403,14 +413,15 @@ class EcosimParallelEnv(ParallelEnv):
             "state": np.int64(s),
             "pc": np.int64(pc),
             "action_mask": np.asarray(mask, np.int8).copy(),
-            "size": np.int64(min(size, self._obs_space["size"].n - 1)),
+            "size": np.int64(min(size, int(self._size_space.n) - 1)),
             "charge": np.array([min(max(charge, 0.0), 1.0)], np.float32),
         }
 
     def _info(self, agent: str, ended: list[dict[str, Any]]) -> dict[str, Any]:
-        sw = self.world.registry.swarms.get(_swarm_id(agent))
+        world = self._live_world()
+        sw = world.registry.swarms.get(_swarm_id(agent))
         return {
-            "t": self.world.now,
+            "t": world.now,
             "deciding": bool(sw is not None and not sw.busy and self._batch is not None),
             "busy": bool(sw is not None and sw.busy),
             "episode": self._episode,
