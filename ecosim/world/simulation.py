@@ -52,6 +52,7 @@ class Simulation:
         seeds = self.world.seed_sequence("swarms")
         # the built-in methods run as one population (same results, one call per step);
         # a user's controller, or batched=False, runs one object per swarm
+        self.controllers: BatchedControllers | Controllers
         if batched and batchable(scenario.controller):
             self.controllers = BatchedControllers(scenario.controller, seeds)
         else:
