@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ecosim.errors import EcosimError
 from ecosim.world import tables as T
 
 __all__ = [
@@ -48,8 +49,11 @@ for _s, _acts in T.ACTION_SETS.items():
 _LEGAL = {s: frozenset(a) for s, a in T.ACTION_SETS.items()}
 
 
-class IllegalActionError(ValueError):
-    """An action outside A(s) (Table 7) was given to a deciding swarm."""
+class IllegalActionError(EcosimError, ValueError):
+    """An action outside A(s) (Table 7) was given to a deciding swarm.
+
+    One of the project's errors (:class:`~ecosim.errors.EcosimError`), and a
+    ``ValueError`` as before, for callers that catch that."""
 
 
 @dataclasses.dataclass(slots=True)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from handbuilt import quiet_scenario
 
+from ecosim.errors import EcosimError
 from ecosim.world import World
 from ecosim.world import tables as T
 from ecosim.world.boundary import (
@@ -63,6 +64,10 @@ def test_illegal_action_is_refused_and_nothing_is_applied() -> None:
     b = w.advance()
     s = int(b.s[0])
     with pytest.raises(IllegalActionError, match=rf"swarm_0: action 12 .* state {s}; A\({s}\)"):
+        w.apply([T.DISMOUNT])
+    with pytest.raises(EcosimError):  # one of the project's errors: the CLI's one-line message
+        w.apply([T.DISMOUNT])
+    with pytest.raises(ValueError):  # and a ValueError, as it was before
         w.apply([T.DISMOUNT])
     w.apply([T.SEARCH])  # the same decision step, still in flight
 
