@@ -10,8 +10,8 @@ repos:
         language: system
         types: [python]
       - id: mypy
-        name: mypy learning
-        entry: python -m mypy learning
+        name: mypy (the files of pyproject's [tool.mypy])
+        entry: python -m mypy
         language: system
         pass_filenames: false
-        files: ^learning/
+        files: ^(learning|analysis|vision|ecosim)/|^pyproject\.toml$

@@ -1,4 +1,5 @@
-"""The CI gates: ruff (rules in pyproject.toml) on the tree and mypy on the leaf package."""
+"""The CI gates: ruff (rules in pyproject.toml) on the tree and mypy on the files that
+pyproject.toml's [tool.mypy] lists (learning/, analysis/, vision/, ecosim's public API)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,9 @@ def test_ruff_check_passes():
     assert done.returncode == 0, done.stdout + done.stderr
 
 
-def test_mypy_learning_passes():
-    """`mypy learning` (config in pyproject.toml) finds no type error in the leaf package."""
-    done = _gate("mypy", "learning")
+def test_mypy_passes():
+    """`mypy` (the command of CONTRIBUTING.md and .pre-commit-config.yaml) finds no type
+    error in the files that pyproject.toml's [tool.mypy] lists: learning/, analysis/,
+    vision/ and ecosim's public API."""
+    done = _gate("mypy")
     assert done.returncode == 0, done.stdout + done.stderr
