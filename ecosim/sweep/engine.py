@@ -31,13 +31,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ecosim.sweep.plan import Plan
+from ecosim.sweep.plan import Plan, RunSpec
 from ecosim.sweep.task import execute_task, run_dir_of, task_status
 from learning.errors import EcosimError
 from learning.records import atomic_write_bytes, strict_json, utc_now
 
-__all__ = ["CONNECT_TIMEOUT", "SWEEP_MANIFEST", "SchedulerError", "SweepResult", "local_cluster",
-           "read_sweep_manifest", "run_sweep"]
+__all__ = ["CONNECT_TIMEOUT", "SWEEP_MANIFEST", "SchedulerError", "SweepResult",
+           "local_cluster", "read_sweep_manifest", "run_sweep"]
 
 SWEEP_MANIFEST = "sweep.json"
 RUNS_DIR = "runs"
@@ -228,9 +228,35 @@ def run_sweep(
     """
     t0 = time.perf_counter()
     out = Path(out) if out is not None else plan.sweep.output_dir()
+    entries, todo = _survey(plan, out)
+    manifest = _Manifest(out, plan, entries, scheduler or "local")
+    failed = 0
+    if todo:
+        client, cluster = _connect(manifest, scheduler, workers, dashboard, connect_timeout)
+        try:
+            failed = _run_on(client, plan.sweep.name, todo, manifest, out,
+                             local=scheduler is None, progress=progress)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    complete = sum(e["status"] == "complete" for e in entries)
+    manifest.data["status"] = "complete" if complete == len(entries) else "incomplete"
+    manifest.data["ended"] = _now()
+    manifest.write(force=True)
+    return SweepResult(out, len(entries), len(entries) - len(todo), complete, failed,
+                       time.perf_counter() - t0, entries)
+
+
+_Todo = tuple[RunSpec, dict[str, Any], Path]
+
+
+def _survey(plan: Plan, out: Path) -> tuple[list[dict[str, Any]], list[_Todo]]:
+    """Every run's manifest entry, and the runs not complete on disk (to do)."""
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "sweep.yaml", plan.text.encode())
-    entries, todo = [], []
+    entries: list[dict[str, Any]] = []
+    todo: list[_Todo] = []
     for spec in plan.runs:
         task_dir = out / RUNS_DIR / spec.run_id
         status = task_status(task_dir, spec.digest)
@@ -242,66 +268,89 @@ def run_sweep(
         if status == "complete":
             found = run_dir_of(task_dir)
             entry["run_dir"] = os.path.relpath(found, out) if found else entry["dir"]
-        entries.append(entry)
-        if status != "complete":
+        else:
             todo.append((spec, entry, task_dir))
-    skipped = len(entries) - len(todo)
-    manifest = _Manifest(out, plan, entries, scheduler or "local")
+        entries.append(entry)
+    return entries, todo
+
+
+def _connect(manifest: _Manifest, scheduler: str | None, workers: int | None,
+             dashboard: str | None, connect_timeout: float):
+    """A client (and the local cluster it started, or None); a refusal is recorded."""
+    try:
+        return _client(scheduler, workers, dashboard, connect_timeout)
+    except SchedulerError as exc:
+        manifest.data.update(status="failed", reason=str(exc), ended=_now())
+        manifest.write(force=True)
+        raise
+
+
+def _run_on(client: Any, name: str, todo: list[_Todo], manifest: _Manifest, out: Path, *,
+            local: bool, progress: bool) -> int:
+    """Submit the runs to do, record each as it ends; return how many failed.
+
+    Any exception (Ctrl-C, a lost scheduler) leaves the manifest ``interrupted`` with the
+    runs not started back at ``pending``, and is re-raised.
+    """
+    from ecosim.sweep.shipping import ship_to_workers
+
+    shipped = ship_to_workers(client, {spec.method for spec, _, _ in todo})
+    if shipped:
+        manifest.data["shipped_modules"] = shipped
+    if local:
+        manifest.data["scheduler"] = f"local ({len(client.scheduler_info()['workers'])} workers)"
+    futures: dict[Any, dict[str, Any]] = {}
+    try:
+        with _progress(progress) as bar:
+            task = bar.add_task(name, total=len(todo), done=0, failed=0, left=len(todo))
+            futures = _submit(client, todo)
+            manifest.write(force=True)
+            return _collect(futures, out, manifest,
+                            lambda done, failed: bar.update(task, advance=1, done=done - failed,
+                                                            failed=failed, left=len(todo) - done))
+    except BaseException:
+        for entry in futures.values():  # closing the client releases their tasks
+            if entry["status"] == "queued":
+                entry["status"] = "pending"
+        manifest.data["status"] = "interrupted"
+        manifest.write(force=True)
+        raise
+
+
+def _submit(client: Any, todo: list[_Todo]) -> dict[Any, dict[str, Any]]:
+    """One Dask task per run (its manifest entry ``queued``): future -> entry."""
+    futures = {}
+    for spec, entry, task_dir in todo:
+        key = f"{spec.run_id}-{uuid.uuid4().hex[:8]}"
+        # absolute: a remote worker's working directory is not ours
+        fut = client.submit(execute_task, spec.to_dict(), str(task_dir.resolve()),
+                            key=key, pure=False)
+        futures[fut] = entry
+        entry["status"] = "queued"  # submitted; the cluster decides when it runs
+    return futures
+
+
+def _collect(futures: dict[Any, dict[str, Any]], out: Path, manifest: _Manifest,
+             advance: Any) -> int:
+    """Record each run as its task ends (results come with the completions, no extra
+    round trip per run); return how many failed."""
+    from distributed import as_completed
+
     failed = 0
-    if todo:
-        try:
-            client, cluster = _client(scheduler, workers, dashboard, connect_timeout)
-        except SchedulerError as exc:
-            manifest.data.update(status="failed", reason=str(exc), ended=_now())
-            manifest.write(force=True)
-            raise
-        from ecosim.sweep.shipping import ship_to_workers
-
-        shipped = ship_to_workers(client, {spec.method for spec, _, _ in todo})
-        if shipped:
-            manifest.data["shipped_modules"] = shipped
-        manifest.data["scheduler"] = scheduler or f"local ({len(client.scheduler_info()['workers'])} workers)"
-        futures = {}
-        try:
-            from distributed import as_completed
-
-            with _progress(progress) as bar:
-                task = bar.add_task(plan.sweep.name, total=len(todo), done=0, failed=0, left=len(todo))
-                for spec, entry, task_dir in todo:
-                    key = f"{spec.run_id}-{uuid.uuid4().hex[:8]}"
-                    # absolute: a remote worker's working directory is not ours
-                    fut = client.submit(execute_task, spec.to_dict(), str(task_dir.resolve()),
-                                        key=key, pure=False)
-                    futures[fut] = entry
-                    entry["status"] = "queued"  # submitted; the cluster decides when it runs
-                manifest.write(force=True)
-                for done, fut in enumerate(as_completed(list(futures)), start=1):
-                    entry = futures[fut]
-                    try:
-                        res = fut.result()
-                    except Exception as exc:  # noqa: BLE001  (KilledWorker after retries, lost cluster)
-                        res = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
-                    entry.update(status=res.get("status", "failed"), reason=res.get("reason"),
-                                 seconds=res.get("seconds"), worker=res.get("worker"))
-                    if res.get("run_dir"):
-                        entry["run_dir"] = os.path.relpath(res["run_dir"], out)
-                    failed += entry["status"] != "complete"
-                    bar.update(task, advance=1, done=done - failed, failed=failed, left=len(todo) - done)
-                    manifest.write()
-                    fut.release()
-        except BaseException:
-            for entry in futures.values():  # closing the client releases their tasks
-                if entry["status"] == "queued":
-                    entry["status"] = "pending"
-            manifest.data["status"] = "interrupted"
-            manifest.write(force=True)
-            raise
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    complete = sum(e["status"] == "complete" for e in entries)
-    manifest.data["status"] = "complete" if complete == len(entries) else "incomplete"
-    manifest.data["ended"] = _now()
-    manifest.write(force=True)
-    return SweepResult(out, len(entries), skipped, complete, failed, time.perf_counter() - t0, entries)
+    done = 0
+    for fut, got in as_completed(list(futures), with_results=True, raise_errors=False):
+        entry = futures[fut]
+        if fut.status == "error" or isinstance(got, BaseException):
+            # KilledWorker after the retries, a lost cluster: the task's own error
+            exc = got[1] if isinstance(got, tuple) else got
+            got = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
+        entry.update(status=got.get("status", "failed"), reason=got.get("reason"),
+                     seconds=got.get("seconds"), worker=got.get("worker"))
+        if got.get("run_dir"):
+            entry["run_dir"] = os.path.relpath(got["run_dir"], out)
+        done += 1
+        failed += entry["status"] != "complete"
+        advance(done, failed)
+        manifest.write()
+        fut.release()
+    return failed

@@ -37,11 +37,12 @@ def module_files(references: Iterable[str]) -> dict[str, bytes]:
     reports an unknown module itself).
     """
     files: dict[str, bytes] = {}
+    refs = [ref for ref in references if ":" in ref]  # a built-in method name ships nothing
+    if not refs:
+        return files  # (and costs nothing: reading every distribution's files takes ~0.5 s)
     installed = _installed_roots()
     distributed = _md.packages_distributions()  # top-level names of installed packages
-    for ref in references:
-        if ":" not in ref:
-            continue
+    for ref in refs:
         top = ref.partition(":")[0].split(".")[0]
         if top in distributed or top in sys.builtin_module_names:
             continue  # installed (editable installs too): the workers must have it as well
