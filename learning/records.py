@@ -52,6 +52,7 @@ __all__ = [
     "atomic_write_text",
     "check_printable",
     "episodes_on_disk",
+    "ethogram_file_metadata",
     "ethogram_path",
     "fsync_dir",
     "json_safe",
@@ -203,9 +204,17 @@ def write_ethogram(
     table = with_run_columns(table, run=metadata.get("run", Path(run_dir).name),
                              scenario=metadata.get("scenario"), method=metadata.get("method"),
                              seed=metadata.get("seed"))
-    atomic_write_table(path, table, {"episode": episode, **metadata,
-                                     "schema_version": ETHOGRAM_SCHEMA})
+    atomic_write_table(path, table, ethogram_file_metadata(episode, metadata))
     return path
+
+
+def ethogram_file_metadata(episode: int, metadata: Mapping[str, Any]) -> dict[str, Any]:
+    """What an episode's ethogram file carries in its schema metadata (JSON values).
+
+    The one definition for every writer of ethogram files (:func:`write_ethogram`, the
+    run's writer process).
+    """
+    return {"episode": episode, **metadata, "schema_version": ETHOGRAM_SCHEMA}
 
 
 def episodes_on_disk(run_dir: str | Path) -> set[int]:

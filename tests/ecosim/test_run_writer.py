@@ -1,0 +1,145 @@
+"""The run's writer (ecosim/run_writer.py): the files it writes, and when they appear.
+
+Episode files go through a real writer process (and the in-process writer sweeps use);
+each is compared with what ``learning.records.write_ethogram`` writes for the same
+episode, the reference the golden test and every reader rely on.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import duckdb
+import numpy as np
+import pandas as pd
+import polars as pl
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from procs import wait_for
+
+from ecosim import run_writer
+from ecosim.run_writer import GROUP_FILES, _pack, _unpack, make_writer
+from learning.ethogram import Ethogram
+from learning.records import episodes_on_disk, ethogram_path, write_ethogram
+
+META = {"scenario": "storm", "seed": 7, "method": "irc", "params": {"beta": 0.1},
+        "decide_by_reward": False}
+
+
+def _episode(k: int, rows: int, *, labels: bool = False) -> Ethogram:
+    """An ethogram with every column kind a run writes (NaN q, int8 d, float charge)."""
+    rng = np.random.default_rng(k)
+    agent = (np.array([f"bot-{i % 3}" for i in range(rows)], dtype=object) if labels
+             else rng.integers(0, 40, rows))
+    return Ethogram({
+        "episode": np.full(rows, k, np.int64), "t": np.arange(rows) * 0.2, "agent": agent,
+        "s": rng.integers(0, 18, rows), "a": rng.integers(0, 8, rows),
+        "q": np.where(rng.random(rows) < 0.5, np.nan, rng.random(rows)),
+        "d": rng.integers(0, 2, rows).astype(np.int8), "charge": rng.random(rows),
+    })
+
+
+def _assert_same_file(got: Path, want: Path) -> None:
+    a, b = pq.read_table(got), pq.read_table(want)
+    assert a.schema == b.schema
+    assert list(a.schema.metadata.items()) == list(b.schema.metadata.items())
+    pd.testing.assert_frame_equal(a.to_pandas(), b.to_pandas(), check_exact=True)
+
+
+@pytest.mark.parametrize("kind", ["process", "inline"])
+def test_episode_files_equal_the_records_reference(kind: str, tmp_path: Path) -> None:
+    """Longer and shorter episodes, string labels, an empty table, a new run value: every
+    file equals write_ethogram's, row for row and key for key of its metadata."""
+    run, ref = tmp_path / "run-a", tmp_path / "ref" / "run-a"
+    run.mkdir()
+    episodes = [(0, _episode(0, 30)), (1, _episode(1, 5)), (2, _episode(2, 300)),
+                (3, _episode(3, 12, labels=True)), (4, _episode(4, 40))]
+    empty = pa.table({"episode": pa.array([], pa.int64()), "t": pa.array([], pa.float64())})
+    writer = make_writer(kind, run, "trajectories.parquet", META)
+    for k, eth in episodes:
+        meta = {**META, "start": k * 2.0, "end": k * 2.0 + 2, "mean_reward": 0.5}
+        if k == 4:
+            meta["seed"] = 8  # the run columns follow the metadata, not the first episode
+        writer.ethogram(k, eth, meta)
+        write_ethogram(ref, k, eth, meta)
+    writer.ethogram(5, empty, {**META, "empty": True})
+    write_ethogram(ref, 5, empty, {**META, "empty": True})
+    writer.close()
+    assert writer.files == 6 and episodes_on_disk(run) == set(range(6))
+    for k in range(6):
+        _assert_same_file(ethogram_path(run, k), ethogram_path(ref, k))
+    assert not list(run.rglob("*.tmp"))
+
+
+def test_every_reader_opens_the_episode_files(tmp_path: Path) -> None:
+    """pandas, pyarrow, duckdb and polars read the same rows and run columns."""
+    run = tmp_path / "run-b"
+    run.mkdir()
+    writer = make_writer("process", run, "trajectories.parquet", META)
+    for k in range(3):
+        writer.ethogram(k, _episode(k, 20), META)
+    writer.close()
+    glob = str(run / "ethograms" / "*.parquet")
+    assert len(pd.read_parquet(run / "ethograms")) == 60
+    assert pq.read_table(ethogram_path(run, 1)).column("run").to_pylist() == ["run-b"] * 20
+    got = duckdb.sql(f"select seed, method, count(*) from '{glob}' group by all").fetchall()
+    assert got == [(7, "irc", 60)]
+    frame = pl.read_parquet(glob)
+    assert frame.height == 60 and frame["s"].to_list() == pd.read_parquet(
+        run / "ethograms")["s"].tolist()
+
+
+def test_a_group_is_committed_when_the_writer_is_idle(tmp_path: Path) -> None:
+    """Fewer episodes than a group, then nothing: they appear under their names anyway,
+    each whole, and no temporary file stays once they have."""
+    run = tmp_path / "run-c"
+    run.mkdir()
+    writer = make_writer("process", run, "trajectories.parquet", META)
+    try:
+        for k in range(3):
+            writer.ethogram(k, _episode(k, 10), META)
+        assert 3 < GROUP_FILES
+        wait_for(lambda: episodes_on_disk(run) == {0, 1, 2}, 30, "the idle commit")
+        for k in range(3):
+            assert pq.read_table(ethogram_path(run, k)).num_rows == 10
+        wait_for(lambda: not list(run.rglob("*.tmp")), 10, "no temporary file")
+    finally:
+        writer.close()
+    assert writer.files == 3
+
+
+def test_a_full_group_is_committed_without_waiting(tmp_path: Path, monkeypatch) -> None:
+    """In process (sweeps): the GROUP_FILES-th file commits the group, before close."""
+    monkeypatch.setattr(run_writer, "GROUP_SECONDS", 3600.0)
+    run = tmp_path / "run-d"
+    run.mkdir()
+    writer = make_writer("inline", run, "trajectories.parquet", META)
+    for k in range(GROUP_FILES - 1):
+        writer.ethogram(k, _episode(k, 4), META)
+    assert episodes_on_disk(run) == set()  # waiting for their group (temporary files)
+    assert len(list((run / "ethograms").glob(".*.tmp"))) == GROUP_FILES - 1
+    writer.ethogram(GROUP_FILES - 1, _episode(0, 4), META)
+    assert episodes_on_disk(run) == set(range(GROUP_FILES))
+    assert not list(run.rglob("*.tmp"))
+    writer.ethogram(GROUP_FILES, _episode(0, 4), META)
+    writer.close()
+    assert episodes_on_disk(run) == set(range(GROUP_FILES + 1)) and writer.files == GROUP_FILES + 1
+
+
+def test_frames_carry_numeric_columns_as_raw_buffers_and_anything_else_pickled() -> None:
+    """What travels to the writer comes back equal, dtype for dtype."""
+    cols = {"i8": np.arange(5, dtype=np.int8), "i64": np.arange(5) * 10**12,
+            "f": np.array([0.5, np.nan, -1.0, np.inf, 2.0]), "b": np.arange(5) % 2 == 0,
+            "strided": np.arange(10.0)[::2]}
+    kind, episode, got, meta = _unpack(_pack(("ethogram", 3, cols, {"seed": 1})))
+    assert (kind, episode, meta) == ("ethogram", 3, {"seed": 1})
+    assert _pack(("ethogram", 3, cols, {}))[:1] == b"E"
+    for name, want in cols.items():
+        assert got[name].dtype == want.dtype
+        np.testing.assert_array_equal(got[name], want)
+    labels = {"agent": np.array(["a", "b"], dtype=object)}
+    assert _pack(("ethogram", 0, labels, {}))[:1] == b"P"
+    assert list(_unpack(_pack(("ethogram", 0, labels, {})))[2]["agent"]) == ["a", "b"]
+    table = pa.table({"x": [1, 2]})
+    assert _unpack(_pack(("trajectory", table)))[1].equals(table)
