@@ -100,7 +100,8 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()}  cores: {os.cpu_count()}")
     episodes = calibrate(args.seconds)
     plan = cpu_plan(episodes)
-    tiny = plan_from_text(f"name: tiny\nkind: bench-noop\nseeds: {args.tiny}\nmethods: {{random: {{}}}}\n")
+    tiny = plan_from_text(f"name: tiny\nkind: bench-noop\nseeds: {args.tiny}\n"
+                          "methods: {random: {}}\n")
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     best = {"serial": 1e9, "warm": 1e9, "cold": 1e9, "tiny_serial": 1e9, "tiny_1w": 1e9}
     try:
@@ -137,16 +138,19 @@ def main() -> None:
     print(f"8 equal CPU-bound runs ({episodes} episodes of mdp18x8 each, "
           f"{best['serial'] / n:.2f} s per run serially), best of {args.repeat}:")
     print(f"  serial in-process           {best['serial']:7.2f} s")
-    print(f"  2 workers, cluster up, warm {best['warm']:7.2f} s   ratio {best['warm'] / best['serial']:.3f}"
+    print(f"  2 workers, cluster up, warm {best['warm']:7.2f} s   ratio "
+          f"{best['warm'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['warm']:.2f}x; target ratio <= 0.56)")
     print(f"  plain Dask map, same cluster {best['dask']:7.2f} s   (speed-up "
           f"{best['serial'] / best['dask']:.2f}x); engine / plain Dask speed-up ratio "
           f"{best['dask'] / best['warm']:.3f}  (target >= 0.95)")
-    print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio {best['cold'] / best['serial']:.3f}"
+    print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio "
+          f"{best['cold'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['cold']:.2f}x; includes starting the cluster)")
     per = (best["tiny_1w"] - best["tiny_serial"]) / args.tiny
     print(f"{args.tiny} trivial runs: serial {best['tiny_serial']:.2f} s, one worker "
-          f"{best['tiny_1w']:.2f} s -> scheduling overhead {per * 1e3:.1f} ms per run (target <= 20 ms)")
+          f"{best['tiny_1w']:.2f} s -> scheduling overhead {per * 1e3:.1f} ms per run "
+          "(target <= 20 ms)")
     print(f"load average after: {os.getloadavg()}")
 
 
