@@ -82,11 +82,17 @@ def read_sweep_manifest(out: str | Path) -> dict[str, Any]:
 
 
 class _Manifest:
-    """``sweep.json``, rewritten atomically (at most every ``interval`` s, and at the end)."""
+    """``sweep.json``, rewritten atomically (at most every ``interval`` s, and at the end).
+
+    The first write also writes ``sweep.yaml`` (the sweep file as given).  With ``now``
+    false nothing is written until :meth:`write` is called: a sweep with runs to do
+    writes both once its tasks are submitted, while the workers already run them.
+    """
 
     def __init__(self, out: Path, plan: Plan, entries: list[dict[str, Any]], scheduler: str,
-                 interval: float = 0.5) -> None:
+                 interval: float = 0.5, *, now: bool = True) -> None:
         self.path = out / SWEEP_MANIFEST
+        self._plan: tuple[Path, bytes] | None = (out / "sweep.yaml", plan.text.encode())
         sw = plan.sweep
         self.data: dict[str, Any] = {
             "name": sw.name, "description": sw.description, "kind": sw.kind,
@@ -98,7 +104,8 @@ class _Manifest:
         }
         self.interval = interval
         self._last = 0.0
-        self.write(force=True)
+        if now:
+            self.write(force=True)
 
     def write(self, *, force: bool = False) -> None:
         now = time.monotonic()
@@ -110,6 +117,9 @@ class _Manifest:
             counts[e["status"]] = counts.get(e["status"], 0) + 1
         self.data["counts"] = counts
         self.data["updated"] = _now()
+        if self._plan is not None:
+            atomic_write_bytes(*self._plan)
+            self._plan = None
         atomic_write_bytes(self.path, strict_json(self.data, indent=2).encode())
 
 
@@ -229,7 +239,7 @@ def run_sweep(
     t0 = time.perf_counter()
     out = Path(out) if out is not None else plan.sweep.output_dir()
     entries, todo = _survey(plan, out)
-    manifest = _Manifest(out, plan, entries, scheduler or "local")
+    manifest = _Manifest(out, plan, entries, scheduler or "local", now=not todo)
     failed = 0
     if todo:
         client, cluster = _connect(manifest, scheduler, workers, dashboard, connect_timeout)
@@ -254,7 +264,6 @@ _Todo = tuple[RunSpec, dict[str, Any], Path]
 def _survey(plan: Plan, out: Path) -> tuple[list[dict[str, Any]], list[_Todo]]:
     """Every run's manifest entry, and the runs not complete on disk (to do)."""
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / "sweep.yaml", plan.text.encode())
     entries: list[dict[str, Any]] = []
     todo: list[_Todo] = []
     for spec in plan.runs:
@@ -276,11 +285,16 @@ def _survey(plan: Plan, out: Path) -> tuple[list[dict[str, Any]], list[_Todo]]:
 
 def _connect(manifest: _Manifest, scheduler: str | None, workers: int | None,
              dashboard: str | None, connect_timeout: float):
-    """A client (and the local cluster it started, or None); a refusal is recorded."""
+    """A client (and the local cluster it started, or None); a refusal is recorded
+    (``failed``), and so is a Ctrl-C while the cluster starts (``interrupted``)."""
     try:
         return _client(scheduler, workers, dashboard, connect_timeout)
     except SchedulerError as exc:
         manifest.data.update(status="failed", reason=str(exc), ended=_now())
+        manifest.write(force=True)
+        raise
+    except BaseException:
+        manifest.data["status"] = "interrupted"
         manifest.write(force=True)
         raise
 
@@ -304,7 +318,7 @@ def _run_on(client: Any, name: str, todo: list[_Todo], manifest: _Manifest, out:
         with _progress(progress) as bar:
             task = bar.add_task(name, total=len(todo), done=0, failed=0, left=len(todo))
             futures = _submit(client, todo)
-            manifest.write(force=True)
+            manifest.write(force=True)  # the first write, while the workers start the runs
             return _collect(futures, out, manifest,
                             lambda done, failed: bar.update(task, advance=1, done=done - failed,
                                                             failed=failed, left=len(todo) - done))
