@@ -143,3 +143,67 @@ def test_frames_carry_numeric_columns_as_raw_buffers_and_anything_else_pickled()
     assert list(_unpack(_pack(("ethogram", 0, labels, {})))[2]["agent"]) == ["a", "b"]
     table = pa.table({"x": [1, 2]})
     assert _unpack(_pack(("trajectory", table)))[1].equals(table)
+
+
+def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
+        tmp_path: Path, monkeypatch) -> None:
+    """The durability order of a group, seen in the system calls: fsync(temporary) before
+    its rename, then one fsync of ethograms/ after the group's last rename."""
+    import os
+
+    calls: list[tuple[str, str]] = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd: int) -> None:
+        calls.append(("fsync", os.readlink(f"/proc/self/fd/{fd}")))
+        real_fsync(fd)
+
+    def replace(src, dst) -> None:
+        calls.append(("rename", str(src)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    run = tmp_path / "run-e"
+    run.mkdir()
+    writer = make_writer("inline", run, "trajectories.parquet", META)
+    for k in range(3):
+        writer.ethogram(k, _episode(k, 4), META)
+    writer.close()
+    folder = str(run / "ethograms")
+    renamed = [path for what, path in calls if what == "rename"]
+    assert len(renamed) == 3
+    for path in renamed:
+        assert calls.index(("fsync", path)) < calls.index(("rename", path))
+    last = max(calls.index(("rename", p)) for p in renamed)
+    assert ("fsync", folder) in calls[last:]
+
+
+def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
+        tmp_path: Path, monkeypatch) -> None:
+    """A full disk seen at the group's second fsync: the first file is committed, the rest
+    removed (never renamed unsynced), and the run is told why."""
+    import errno
+    import os
+
+    real_fsync = os.fsync
+    seen = []
+
+    def fsync(fd: int) -> None:
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(".tmp"):
+            seen.append(fd)
+            if len(seen) == 2:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    run = tmp_path / "run-f"
+    run.mkdir()
+    writer = make_writer("inline", run, "trajectories.parquet", META)
+    for k in range(3):
+        writer.ethogram(k, _episode(k, 4), META)
+    with pytest.raises(run_writer.WriterError, match="no space left on device"):
+        writer.close()
+    assert episodes_on_disk(run) == {0}
+    assert pq.read_table(ethogram_path(run, 0)).num_rows == 4
+    assert not list(run.rglob("*.tmp"))
