@@ -212,6 +212,7 @@ class RunWriter:
                 alive = False
                 self._error = self._error or self._died()
             if alive:
+                self._hurry()
                 self._wait_done(timeout)
         except KeyboardInterrupt:
             self._proc.terminate()
@@ -226,6 +227,20 @@ class RunWriter:
             raise WriterError(self._error)
 
     # -- internals -----------------------------------------------------------------------
+    def _hurry(self) -> None:
+        """The simulation is over: let the writer finish at the runner's own priority.
+
+        At niceness 10 on a busy machine the writer gets little CPU, and the run would
+        end only once it has worked through what waits in the pipe.  Lowering a niceness
+        needs the privilege to (root, or RLIMIT_NICE); without it the writer keeps 10.
+        """
+        if self._proc.pid is None:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, self._proc.pid, os.getpriority(os.PRIO_PROCESS, 0))
+        except (AttributeError, OSError):
+            pass
+
     def _wait_done(self, timeout: float | None) -> None:
         """Read the writer's replies until its "done" (or an error, or its death)."""
         while True:

@@ -207,3 +207,25 @@ def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
     assert episodes_on_disk(run) == {0}
     assert pq.read_table(ethogram_path(run, 0)).num_rows == 4
     assert not list(run.rglob("*.tmp"))
+
+
+def test_the_writer_yields_while_the_simulation_runs_and_not_once_it_is_over(
+        tmp_path: Path) -> None:
+    """Niceness 10 above the runner's during the run; the runner's own at close (where
+    lowering a niceness is permitted), so a busy machine does not hold the run's end."""
+    import os
+
+    run = tmp_path / "run-g"
+    run.mkdir()
+    writer = make_writer("process", run, "trajectories.parquet", META)
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        pid = writer._proc.pid
+        wait_for(lambda: os.getpriority(os.PRIO_PROCESS, pid) == min(19, mine + 10), 10,
+                 "the writer's niceness")
+        if os.geteuid() != 0:
+            pytest.skip("lowering a niceness needs root here")
+        writer._hurry()
+        assert os.getpriority(os.PRIO_PROCESS, pid) == mine
+    finally:
+        writer.close()
