@@ -23,6 +23,12 @@ parameter (``beta``, ``alpha``, ``gamma``, ...; a parameter whose name clashes w
 ethogram column is prefixed ``param_``), then the ethogram columns.  ``episode`` is the
 run's episode number, taken from the file (``episode-NNNNNN``); the controller's own
 counter, when it differs, is kept as ``agent_episode``.
+
+Facts a run declares in its ethogram files' metadata for the analysis (today
+``danger_states``: the testbed's danger states, Table 4 for the ecosystem) travel with the
+result: ``DataFrame.attrs["danger_states"]`` maps each run id to its list (and the Arrow
+table's schema metadata holds the same as JSON); runs whose files do not declare it
+(older runs) are not in the map.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import json
 import os
 import re
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -53,6 +59,8 @@ SWEEP_MANIFEST = "sweep.json"
 TASK_FILE = "task.json"
 _EPISODE_RE = re.compile(r"episode-(\d+)\.parquet$")  # hidden .tmp files never match
 RUN_COLUMNS = ("run", "kind", "method", "seed")
+#: Ethogram file metadata keys carried per run into the result (``DataFrame.attrs``).
+DECLARED = ("danger_states",)
 
 
 class AnalysisError(EcosimError):
@@ -61,6 +69,37 @@ class AnalysisError(EcosimError):
 
 class AnalysisWarning(UserWarning):
     """Something under the path was skipped or looks incomplete (the message says what and why)."""
+
+
+class Declared(Mapping[str, Any]):
+    """Run id -> the value the run's ethogram files declare under one key; read-only.
+
+    pandas deep-copies ``DataFrame.attrs`` on nearly every operation; this map is shared
+    instead (copying returns it), so a frame of hundreds of runs pays nothing per operation.
+    """
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        self._data = dict(data)
+
+    def __getitem__(self, run: str) -> Any:
+        return self._data[run]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"Declared({self._data!r})"
+
+    def __copy__(self) -> Declared:
+        return self
+
+    def __deepcopy__(self, memo: dict) -> Declared:
+        return self
 
 
 def read_json(path: str | Path, what: str) -> dict[str, Any]:
@@ -109,7 +148,8 @@ def find_runs(path: str | Path) -> list[Path]:
     """
     root = Path(path)
     if not root.exists():
-        raise AnalysisError(f"{root}: no such file or directory (expected a run or sweep directory)")
+        raise AnalysisError(
+            f"{root}: no such file or directory (expected a run or sweep directory)")
     if (root / MANIFEST).is_file():
         return [root]
     found = sorted(p.parent for p in root.rglob(MANIFEST) if not any(
@@ -126,7 +166,8 @@ def find_runs(path: str | Path) -> list[Path]:
     return found
 
 
-def _params_of(manifest: Mapping[str, Any], task: Mapping[str, Any]) -> tuple[str | None, dict, Any, str]:
+def _params_of(manifest: Mapping[str, Any], task: Mapping[str, Any]
+               ) -> tuple[str | None, dict, Any, str]:
     """(method, params, seed, kind) of a run from its task file, manifest or scenario."""
     scen = manifest.get("scenario")
     ctl = scen.get("controller", {}) if isinstance(scen, Mapping) else {}
@@ -189,7 +230,8 @@ def _match(series: pd.Series, want: Any) -> pd.Series:
         vals = list(want)
         if all(isinstance(v, (int, float, np.number)) for v in vals):
             num = pd.to_numeric(series, errors="coerce")
-            return np.isclose(num.to_numpy(float)[:, None], np.asarray(vals, float)[None, :]).any(axis=1)
+            return np.isclose(num.to_numpy(float)[:, None],
+                              np.asarray(vals, float)[None, :]).any(axis=1)
         return series.isin(vals)
     if isinstance(want, (int, float, np.number)) and not isinstance(want, bool):
         num = pd.to_numeric(series, errors="coerce").to_numpy(float)
@@ -268,7 +310,8 @@ class RunSet:
         if stop is not None:
             spec = (spec, stop)
         lo, hi, explicit = _episode_set(spec)
-        return replace(self, episode_range=(lo, hi, None if explicit is None else frozenset(explicit)))
+        chosen = None if explicit is None else frozenset(explicit)
+        return replace(self, episode_range=(lo, hi, chosen))
 
     def filter(self, expression: ds.Expression) -> RunSet:
         """Add a pyarrow filter on ethogram columns, pushed down to the scan.
@@ -300,10 +343,15 @@ class RunSet:
 
     def dataset(self) -> tuple[ds.Dataset, list[tuple[int, int, str]]]:
         """The :class:`pyarrow.dataset.Dataset` over the selected files (unified schema)."""
+        dset, files, _ = self._dataset()
+        return dset, files
+
+    def _dataset(self) -> tuple[ds.Dataset, list[tuple[int, int, str]], dict[str, Any]]:
+        """The dataset, its files, and the :data:`DECLARED` keys by run id (first file)."""
         files = self.files()
         paths = [f[2] for f in files]
         if not paths:
-            return ds.dataset([], schema=pa.schema([])), files
+            return ds.dataset([], schema=pa.schema([])), files, {}
         # A run writes one schema for all its episodes (learning.records), so the first,
         # middle and last file of each run stand for it; other files' missing columns
         # read as nulls.
@@ -311,22 +359,41 @@ class RunSet:
         for i, _, p in files:
             sample.setdefault(i, []).append(p)
         picks = sorted({p for ps in sample.values() for p in (ps[0], ps[len(ps) // 2], ps[-1])})
-        schemas = []
+        schemas = {}
         for p in picks:
             try:
-                schemas.append(pq.read_schema(p))
+                schemas[p] = pq.read_schema(p)
             except (OSError, pa.ArrowInvalid) as exc:
                 raise AnalysisError(f"{p}: not a readable Parquet file ({exc})") from None
+        declared = self._declared({i: schemas[ps[0]] for i, ps in sample.items()})
         try:
-            schema = pa.unify_schemas(schemas, promote_options="permissive")
+            schema = pa.unify_schemas(list(schemas.values()), promote_options="permissive")
         except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
-            raise AnalysisError(f"{self.root}: ethogram files disagree on column types ({exc})") from None
+            raise AnalysisError(
+                f"{self.root}: ethogram files disagree on column types ({exc})") from None
         schema = pa.schema([f for f in schema], metadata=None)
-        return ds.dataset(paths, format="parquet", schema=schema), files
+        return ds.dataset(paths, format="parquet", schema=schema), files, declared
+
+    def _declared(self, first: Mapping[int, pa.Schema]) -> dict[str, Any]:
+        """``{key: {run id: value}}`` of the :data:`DECLARED` keys each run's files carry."""
+        out: dict[str, Any] = {}
+        run_ids = self.runs["run"].astype(str).to_numpy()
+        for i, schema in first.items():
+            md = schema.metadata or {}
+            for key in DECLARED:
+                raw = md.get(key.encode())
+                if raw is None:
+                    continue
+                try:
+                    out.setdefault(key, {})[run_ids[i]] = json.loads(raw)
+                except ValueError:
+                    raise AnalysisError(f"{self.runs['dir'].iloc[i]}: the ethogram metadata "
+                                        f"{key!r} is not JSON (got {raw[:40]!r})") from None
+        return out
 
     def to_arrow(self, columns: list[str] | None = None) -> pa.Table:
         """The selection as one Arrow table (run columns first, then ethogram columns)."""
-        dset, files = self.dataset()
+        dset, files, declared = self._dataset()
         if not files:
             return pa.table({c: pa.array([], pa.string()) for c in ("run", "episode")})
         by_path = {p: (i, e) for i, e, p in files}
@@ -348,7 +415,8 @@ class RunSet:
                 run_idx.append(np.full(b.num_rows, i, np.int32))
                 ep.append(np.full(b.num_rows, e, np.int64))
         except (OSError, pa.ArrowInvalid) as exc:  # pyarrow's message names the file
-            raise AnalysisError(f"{self.root}: an ethogram file could not be read ({exc})") from None
+            raise AnalysisError(
+                f"{self.root}: an ethogram file could not be read ({exc})") from None
         schema = pa.schema([dset.schema.field(n) for n in names])
         table = pa.Table.from_batches(batches, schema=schema) if batches else schema.empty_table()
         idx = np.concatenate(run_idx) if run_idx else np.zeros(0, np.int32)
@@ -364,7 +432,8 @@ class RunSet:
                 table = table.set_column(i_ep, "agent_episode", own)
         table = table.add_column(0, "episode", pa.array(episode))
         meta = self.runs.reset_index(drop=True)
-        run_cols = [c for c in meta.columns if c not in ("dir", "status", "cell", "panels", "label")]
+        run_cols = [c for c in meta.columns
+                    if c not in ("dir", "status", "cell", "panels", "label")]
         take = pa.array(idx)
         for pos, c in enumerate(run_cols):
             if c in ("run", "kind", "method"):  # categorical: codes per run, unique dictionary
@@ -374,11 +443,24 @@ class RunSet:
             else:
                 col = pa.array(list(meta[c].to_numpy(object)), from_pandas=True).take(take)
             table = table.add_column(pos, c, col)
+        if declared:
+            table = table.replace_schema_metadata(
+                {k.encode(): json.dumps(v).encode() for k, v in declared.items()})
         return table
 
     def to_pandas(self, columns: list[str] | None = None) -> pd.DataFrame:
-        """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical)."""
-        return self.to_arrow(columns).to_pandas()
+        """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical).
+
+        ``attrs`` holds what the runs' files declare (:data:`DECLARED`), by run id (a
+        read-only :class:`Declared` map).
+        """
+        table = self.to_arrow(columns)
+        df = table.to_pandas()
+        md = table.schema.metadata or {}
+        for key in DECLARED:
+            if key.encode() in md:
+                df.attrs[key] = Declared(json.loads(md[key.encode()]))
+        return df
 
 
 def runs(path: str | Path) -> RunSet:

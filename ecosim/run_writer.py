@@ -5,8 +5,8 @@ more on a busy one, which is several per cent of an episode's wall time when the
 runs at 100+ simulated seconds per wall second.  A writer *thread* would still take the
 GIL from the simulation at every hand-over, and on a loaded machine each hand-over waits
 for the scheduler.  So the runner forks one writer process at the start of the run and
-sends it each finished episode's numpy columns through a pipe, as raw buffers behind a
-small header (no pickling of arrays); the child builds the Arrow table (no pandas) and
+sends it each finished episode's numpy columns through a pipe, out of band (pickle
+protocol 5: each column from its own memory, no pickled copy of an episode); the child builds the Arrow table (no pandas) and
 writes it.  The child runs at a lower priority (niceness 10), so on a busy machine it
 uses the time the simulation leaves instead of preempting it; the socket's send buffer
 is raised (to 4 MB where the kernel allows) so that a writer starved for a moment does
@@ -54,13 +54,11 @@ import os
 import pickle
 import signal
 import socket
-import struct
 import time
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -100,8 +98,6 @@ PARQUET_OPTIONS: dict[str, Any] = {
     "write_statistics": [*RUN_COLUMNS, "episode", "t", "agent"],
 }
 
-_ETHOGRAM, _PICKLED = b"E", b"P"  # first byte of a frame sent to the writer
-_HEADER = struct.Struct("!I")
 
 
 class WriterError(EcosimError, RuntimeError):
@@ -113,33 +109,22 @@ def _context() -> mp.context.BaseContext:
     return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
 
 
-# -- frames: how messages travel to the writer ------------------------------------------------
-def _pack(msg: tuple) -> bytes:
-    """One message as bytes: an ethogram's numeric columns as raw buffers, else a pickle."""
-    if msg[0] == "ethogram" and isinstance(msg[2], dict):
-        _, episode, columns, metadata = msg
-        arrays = [np.ascontiguousarray(v) for v in columns.values()]
-        if all(a.dtype.kind in "biuf" for a in arrays):  # no object (string label) column
-            spec = [(k, a.dtype.str, a.nbytes) for k, a in zip(columns, arrays)]
-            head = pickle.dumps((episode, metadata, spec), protocol=pickle.HIGHEST_PROTOCOL)
-            return b"".join([_ETHOGRAM, _HEADER.pack(len(head)), head,
-                             *(a.data.cast("B") for a in arrays)])
-    return _PICKLED + pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+# -- messages: how they travel to the writer --------------------------------------------------
+def _send_msg(conn: Connection, msg: tuple) -> None:
+    """Send ``msg`` with its arrays' memory out of band (pickle protocol 5): each column
+    goes straight from its array to the socket, with no pickled copy of an episode on
+    either side (tens of MB at 10,000 bots)."""
+    bufs: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(msg, protocol=5, buffer_callback=bufs.append)
+    conn.send((head, len(bufs)))
+    for b in bufs:
+        conn.send_bytes(b.raw())
 
 
-def _unpack(frame: bytes) -> tuple:
-    """The message :func:`_pack` made (ethogram columns are read-only views of ``frame``)."""
-    if frame[:1] == _PICKLED:
-        return pickle.loads(memoryview(frame)[1:])  # noqa: S301 - from our own runner
-    (n,) = _HEADER.unpack_from(frame, 1)
-    start = 1 + _HEADER.size
-    episode, metadata, spec = pickle.loads(memoryview(frame)[start:start + n])  # noqa: S301
-    offset, columns = start + n, {}
-    for name, dtype, nbytes in spec:
-        columns[name] = np.frombuffer(frame, dtype=dtype, count=nbytes // np.dtype(dtype).itemsize,
-                                      offset=offset)
-        offset += nbytes
-    return ("ethogram", episode, columns, metadata)
+def _recv_msg(conn: Connection) -> tuple:
+    """A message sent by :func:`_send_msg`."""
+    head, n = conn.recv()
+    return pickle.loads(head, buffers=[conn.recv_bytes() for _ in range(n)])  # noqa: S301
 
 
 class RunWriter:
@@ -206,7 +191,7 @@ class RunWriter:
         """
         try:
             try:
-                self._conn.send_bytes(_pack(("close",)))
+                _send_msg(self._conn, ("close",))
                 alive = True
             except OSError:
                 alive = False
@@ -278,7 +263,7 @@ class RunWriter:
         if self._error is not None:
             raise WriterError(f"writing the run's files failed: {self._error}")
         try:
-            self._conn.send_bytes(_pack(msg))
+            _send_msg(self._conn, msg)
         except OSError:
             self._error = self._died()
             raise WriterError(self._error) from None
@@ -600,7 +585,7 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
         if not failed:
             failed = not _commit_while_idle(conn, sink)
         try:
-            msg = _unpack(conn.recv_bytes())
+            msg = _recv_msg(conn)
         except (EOFError, OSError):  # the runner died: leave what is finished readable
             _runner_died(sink, failed, run_dir, parent_pid)
             return

@@ -12,8 +12,10 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from learning.controller import params_for
+from learning.episodes import SECTION_7, check_order
 from learning.records import check_printable
-from vision.errors import ConfigError
+from vision.errors import ConfigError, VisionError
 
 __all__ = [
     "CameraConfig",
@@ -25,6 +27,7 @@ __all__ = [
     "TrackerScenario",
     "VisionConfig",
     "parse_vision",
+    "with_options",
 ]
 
 
@@ -81,7 +84,8 @@ class RigConfig(_Section):
         35.0, ge=0, le=80, description="Amplitude of the arm's swing from the vertical (°)."
     )
     arm_deg: float = Field(
-        24.0, gt=0, le=170, description="Arm length, as the angle it spans seen from the camera (°)."
+        24.0, gt=0, le=170,
+        description="Arm length, as the angle it spans seen from the camera (°).",
     )
     pivot_deg: float = Field(
         0.0, ge=-180, le=180,
@@ -192,22 +196,22 @@ class RewardConfig(_Section):
         2.0,
         gt=0,
         le=3600,
-        description="No decision this long (s), camera still: the camera returns to neutral to find the target.",
+        description="No decision this long (s), camera still: the camera returns to neutral "
+                    "to find the target.",
     )
 
 
 class EpisodeConfig(_Section):
     """Episode lengths: uniform over min..max in steps (2-4 s in 200 ms steps, §7)."""
 
-    min_s: float = Field(2.0, ge=0.01, le=3600, description="Shortest episode (s).")
-    max_s: float = Field(4.0, ge=0.01, le=3600, description="Longest episode (s).")
-    step_s: float = Field(0.2, ge=0.01, le=3600,
+    min_s: float = Field(SECTION_7[0], ge=0.01, le=3600, description="Shortest episode (s).")
+    max_s: float = Field(SECTION_7[1], ge=0.01, le=3600, description="Longest episode (s).")
+    step_s: float = Field(SECTION_7[2], ge=0.01, le=3600,
                           description="Granularity of episode lengths (s).")
 
     @model_validator(mode="after")
     def _order(self) -> EpisodeConfig:
-        if self.max_s < self.min_s:
-            raise ValueError(f"max_s: expected max_s >= min_s (got {self.max_s} < {self.min_s})")
+        check_order(self.min_s, self.max_s, names=("min_s", "max_s"))
         return self
 
 
@@ -220,9 +224,12 @@ class VisionConfig(_Section):
     )
     actions_deg: list[float] = Field(
         default_factory=lambda: [0.0, 1.0, 2.0, 4.0, 8.0],
-        description="Pan step sizes (°), the actions; the direction comes from the target's motion.",
+        description="Pan step sizes (°), the actions; the direction comes from the target's "
+                    "motion.",
     )
-    duration: float = Field(60.0, gt=0, le=1e6, description="Length of a tracker run (s, at most 1e6).")
+    duration: float = Field(
+        60.0, gt=0, le=1e6, description="Length of a tracker run (s, at most 1e6)."
+    )
     realtime_priority: int | None = Field(
         10,
         ge=0,
@@ -292,3 +299,39 @@ def parse_vision(section: dict[str, Any] | VisionConfig | None) -> VisionConfig:
         return VisionConfig.model_validate(section or {})
     except ValidationError as exc:
         raise ConfigError(_problems(exc, "vision")) from None
+
+
+def with_options(
+    cfg: VisionConfig,
+    *,
+    camera: str | None = None,
+    servo: str | None = None,
+    method: str | None = None,
+    duration: float | None = None,
+) -> VisionConfig:
+    """``cfg`` with what the command line chose (None: keep the file's).
+
+    Args:
+        cfg: the scenario's ``vision:`` section.
+        camera: the camera source.
+        servo: the servo port.
+        method: the learning method; the file's parameters are kept where it takes them.
+        duration: seconds to track, > 0.
+
+    Raises:
+        VisionError: a duration not > 0.
+        ConfigError: the result is no valid ``vision:`` section (each bad key named).
+    """
+    v = cfg.model_dump()
+    if camera is not None:
+        v["camera"]["source"] = camera
+    if servo is not None:
+        v["servo"]["port"] = servo
+    if method is not None and method != v["method"]:
+        v["params"], _ = params_for(method, v["params"])
+        v["method"] = method
+    if duration is not None:
+        if duration <= 0:
+            raise VisionError(f"--duration must be > 0 (got {duration})")
+        v["duration"] = duration
+    return parse_vision(v)

@@ -28,7 +28,7 @@ from typing import Any
 
 from learning.records import MANIFEST, read_manifest
 
-__all__ = ["TrackerProcess", "spawn_tracker"]
+__all__ = ["TrackerProcess", "check_start", "spawn_tracker"]
 
 _CTX = mp.get_context("spawn")
 
@@ -190,6 +190,30 @@ class TrackerProcess:
             pass
 
 
+def check_start(
+    cfg: Any, *, faster_than_real_time: bool = False, record: str | Path | None = None
+) -> None:
+    """Refuse, in the caller and before anything is written, a run that cannot start.
+
+    Args:
+        cfg: the run's :class:`~vision.config.VisionConfig`.
+        faster_than_real_time: the run is to be simulated.
+        record: the ``.mp4`` the frames are to be written to.
+
+    Raises:
+        learning.EcosimError: an unknown method or bad parameters; faster than real time
+            with a real camera or servo (VisionError); a record path that cannot be written.
+    """
+    import learning
+    from vision.devices import check_simulated_time
+    from vision.recording import check_record_path
+
+    learning.make(cfg.method, seed=0, **cfg.params)
+    check_simulated_time(cfg, faster_than_real_time)
+    if record is not None:
+        check_record_path(record)
+
+
 def spawn_tracker(
     section: dict[str, Any],
     run_dir: str | Path,
@@ -224,12 +248,7 @@ def spawn_tracker(
         from vision.recording import check_record_path
 
         record = str(check_record_path(record).resolve())
-    run_dir = Path(run_dir)
-    if (run_dir / MANIFEST).exists():
-        # Another run's directory (``ecosim run`` passes its own): never overwrite its
-        # manifest or ethograms; the tracker's records go in a subfolder.
-        run_dir = run_dir / "tracker"
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = _own_dir(Path(run_dir))
     stop = _CTX.Event()
     q = _CTX.Queue(maxsize=1000) if progress else None
     p = _CTX.Process(
@@ -251,3 +270,13 @@ def spawn_tracker(
     )
     p.start()
     return TrackerProcess(p, stop, run_dir, q)
+
+
+def _own_dir(run_dir: Path) -> Path:
+    """``run_dir``, or its ``tracker`` subfolder when it holds another run's manifest."""
+    if (run_dir / MANIFEST).exists():
+        # Another run's directory (``ecosim run`` passes its own): never overwrite its
+        # manifest or ethograms; the tracker's records go in a subfolder.
+        run_dir = run_dir / "tracker"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir

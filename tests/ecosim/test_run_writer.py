@@ -19,7 +19,7 @@ import pytest
 from procs import wait_for
 
 from ecosim import run_writer
-from ecosim.run_writer import GROUP_FILES, _pack, _unpack, make_writer
+from ecosim.run_writer import GROUP_FILES, _recv_msg, _send_msg, make_writer
 from learning.ethogram import Ethogram
 from learning.records import episodes_on_disk, ethogram_path, write_ethogram
 
@@ -127,22 +127,25 @@ def test_a_full_group_is_committed_without_waiting(tmp_path: Path, monkeypatch) 
     assert episodes_on_disk(run) == set(range(GROUP_FILES + 1)) and writer.files == GROUP_FILES + 1
 
 
-def test_frames_carry_numeric_columns_as_raw_buffers_and_anything_else_pickled() -> None:
-    """What travels to the writer comes back equal, dtype for dtype."""
+def test_messages_to_the_writer_come_back_equal() -> None:
+    """Columns sent out of band, labels and Arrow tables: equal, dtype for dtype."""
+    from multiprocessing import Pipe
+
     cols = {"i8": np.arange(5, dtype=np.int8), "i64": np.arange(5) * 10**12,
             "f": np.array([0.5, np.nan, -1.0, np.inf, 2.0]), "b": np.arange(5) % 2 == 0,
-            "strided": np.arange(10.0)[::2]}
-    kind, episode, got, meta = _unpack(_pack(("ethogram", 3, cols, {"seed": 1})))
-    assert (kind, episode, meta) == ("ethogram", 3, {"seed": 1})
-    assert _pack(("ethogram", 3, cols, {}))[:1] == b"E"
-    for name, want in cols.items():
-        assert got[name].dtype == want.dtype
-        np.testing.assert_array_equal(got[name], want)
-    labels = {"agent": np.array(["a", "b"], dtype=object)}
-    assert _pack(("ethogram", 0, labels, {}))[:1] == b"P"
-    assert list(_unpack(_pack(("ethogram", 0, labels, {})))[2]["agent"]) == ["a", "b"]
+            "strided": np.arange(10.0)[::2],
+            "agent": np.array(["a", "b", "c", "d", "e"], dtype=object)}
     table = pa.table({"x": [1, 2]})
-    assert _unpack(_pack(("trajectory", table)))[1].equals(table)
+    here, there = Pipe()
+    with here, there:
+        _send_msg(here, ("ethogram", 3, cols, {"seed": 1}))
+        _send_msg(here, ("trajectory", table))
+        kind, episode, got, meta = _recv_msg(there)
+        assert (kind, episode, meta) == ("ethogram", 3, {"seed": 1})
+        for name, want in cols.items():
+            assert got[name].dtype == want.dtype
+            np.testing.assert_array_equal(got[name], want)
+        assert _recv_msg(there)[1].equals(table)
 
 
 def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(

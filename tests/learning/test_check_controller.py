@@ -121,7 +121,8 @@ def test_make_resolves_module_class_and_params():
     assert isinstance(ctl, Greedy) and ctl.params.epsilon == 0.2
     with pytest.raises(learning.ParameterError, match="'epsilon' must be a number"):
         learning.make("greedy_controller:Greedy", epsilon="fast")
-    with pytest.raises(learning.UnknownMethodError, match="expected a subclass of learning.Controller"):
+    with pytest.raises(learning.UnknownMethodError,
+                       match="expected a subclass of learning.Controller"):
         learning.make("greedy_controller:math")
     with pytest.raises(learning.UnknownMethodError, match="cannot import module 'nowhere'"):
         learning.make("nowhere:Greedy")
@@ -132,5 +133,5 @@ def test_checkpoint_of_a_user_class_names_it_by_module_and_class(tmp_path):
     ctl = learning.make("greedy_controller:Greedy", seed=0)
     learning.check_controller(ctl)
     ctl.save(tmp_path / "c.ckpt")
-    back = learning.Controller.load(tmp_path / "c.ckpt")
+    back = learning.Controller.load(tmp_path / "c.ckpt", rng=np.random.default_rng(0))
     assert type(back) is Greedy and back.knowledge() == ctl.knowledge()
