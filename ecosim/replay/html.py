@@ -44,6 +44,7 @@ import numpy as np
 from ecosim.replay.data import ReplayError, RunRecords
 from ecosim.replay.draw import ACTION_NAMES, Drawer
 from ecosim.replay.style import FRAME, STYLE
+from learning.records import atomic_write_bytes
 
 __all__ = ["MAX_ROWS", "page_data", "write_html"]
 
@@ -153,15 +154,12 @@ def write_html(records: RunRecords, path: str | Path, **kw: Any) -> int:
     html = (template.replace("{{TITLE}}", _escape(title))
             .replace("{{DATA}}", data.replace("</", "<\\/"))
             .replace("{{SCRIPT}}", script))
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    body = html.encode("utf-8")
     try:
-        tmp.write_text(html, encoding="utf-8")
-        os.replace(tmp, path)
+        atomic_write_bytes(path, body)
     except OSError as exc:
         raise ReplayError(f"{path}: cannot write the page ({exc.strerror or exc})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
-    return len(html.encode("utf-8"))
+    return len(body)
 
 
 def _json_default(v: Any) -> Any:
