@@ -52,6 +52,7 @@ from ecosim.world.lone import LoneBots
 from ecosim.world.records import EventLog, TrajectorySampler
 from ecosim.world.strike_effects import StrikeEffects
 from ecosim.world.swarms import Swarm, SwarmRegistry
+from ecosim.world.tables import State
 from ecosim.world.weather import Weather
 from learning import seeding
 
@@ -73,6 +74,7 @@ COMPONENTS = (
 )
 
 _NO_INT = np.zeros(0, np.int64)
+_ALONE = np.array([State.ALONE], np.int64)  # the next state of a swarm that ends
 
 
 class World:
@@ -90,6 +92,25 @@ class World:
         self.env = simpy.Environment()
         #: what happened since the last batch, in order (handed out with each batch)
         self.events: list[Event] = []
+        self._parts(scenario, rng)
+        self._swarm_parts(scenario)
+        self.clock = EpisodeClock(
+            self.env, scenario.episode, self.dt, rng["episodes"], self._episode_end
+        )
+        self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
+        self._ep_reward = 0.0
+        self._ep_steps = 0
+        #: the decision steps in flight, by swarm id (closed into Transitions events)
+        self.inflight = self.registry.inflight
+        self._records(scenario)
+        self._boundary()
+        self.env.process(self._tick_loop())
+        self._arrivals_rng = rng["arrivals"]
+        if scenario.bots.arrival_rate > 0:
+            self.env.process(self._arrivals(scenario.bots.arrival_rate))
+
+    def _parts(self, scenario: Scenario, rng: dict[str, np.random.Generator]) -> None:
+        """The map, the bots, the weather and the hazards (each drawing from its own stream)."""
         self.geometry = Geometry(scenario.world)
         self.towers = Towers(
             self.geometry, scenario.world.inspection_interval, rng["towers"], self.env
@@ -99,7 +120,7 @@ class World:
         )
         self.bots = Bots(scenario.bots, self.geometry, rng["bots"])
         self.strikes = StrikeEffects(
-            self.bots, scenario.lightning, lambda: self.registry.swarms.values(), rng["lightning"]
+            self.bots, scenario.lightning, lambda: self.registry.swarms, rng["lightning"]
         )
         self.lightning = LightningStrikes(
             self.env,
@@ -113,6 +134,9 @@ class World:
         self.adversaries = Adversaries(
             self.env, scenario.adversaries, self.geometry, self.bots, rng["adversaries"], self.dt
         )
+
+    def _swarm_parts(self, scenario: Scenario) -> None:
+        """Swarms, climbs, lone bots and the decision step over them."""
         self.registry = SwarmRegistry(
             self.bots,
             scenario.bots.swarm,
@@ -142,14 +166,9 @@ class World:
             scenario,
             self.dt,
         )
-        self.clock = EpisodeClock(
-            self.env, scenario.episode, self.dt, rng["episodes"], self._episode_end
-        )
-        self.counters = {"decisions": 0, "time_in_danger": 0.0, "blown_off": 0, "episodes": 0}
-        self._ep_reward = 0.0
-        self._ep_steps = 0
-        #: the decision steps in flight, by swarm id (closed into Transitions events)
-        self.inflight = self.registry.inflight
+
+    def _records(self, scenario: Scenario) -> None:
+        """The event log every part writes to, and the trajectory sampler."""
         #: the records for pictures (events.parquet rows; see ecosim.world.records)
         self.event_log = EventLog(lambda: self.env.now, enabled=scenario.output.events)
         for part in (self.weather, self.emf, self.bots, self.adversaries, self.registry,
@@ -161,6 +180,9 @@ class World:
                             tower=np.arange(g.n_towers))
         self.sampler = TrajectorySampler(self.env, self.bots, self.registry, self.adversaries,
                                          scenario.output.trajectory_interval)
+
+    def _boundary(self) -> None:
+        """No decision step in flight; the world stopped until :meth:`stop_at`."""
         self.on_progress: Callable[[float], Any] | None = None
         # the decision step in flight: the batch handed out and what the tick resumes with
         self._asked: Batch | None = None
@@ -170,10 +192,6 @@ class World:
         self._rewards: np.ndarray = np.zeros(0)
         self._flush = False
         self._stopped = True
-        self.env.process(self._tick_loop())
-        self._arrivals_rng = rng["arrivals"]
-        if scenario.bots.arrival_rate > 0:
-            self.env.process(self._arrivals(scenario.bots.arrival_rate))
 
     # -- the boundary ---------------------------------------------------------------------
     @property
@@ -282,9 +300,8 @@ class World:
     def _begin(self, deciding: list[Swarm], t: float) -> None:
         """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
         ids = np.fromiter(map(_ID, deciding), np.int64, len(deciding))
-        fl = self.inflight
-        fl.fit(int(ids.max()) + 1)
-        closing = fl.has[ids]
+        self.inflight.fit(int(ids.max()) + 1)
+        closing = self.inflight.has[ids]
         self._count(ids[closing])
         p = self.decisions.perceive(deciding, t)
         if closing.any():
@@ -332,17 +349,17 @@ class World:
 
     def _swarm_ended(self, sw: Swarm) -> None:
         """A swarm ceases to exist: its step in flight ends in state 17."""
-        fl = self.inflight
-        if sw.id < len(fl.has) and fl.has[sw.id]:
+        has = self.inflight.has
+        if sw.id < len(has) and has[sw.id]:
             ids = np.array([sw.id], np.int64)
             self._count(ids)
-            self._close(ids, np.array([17], np.int64))
+            self._close(ids, _ALONE)
 
     def _episode_end(self, index: int, start: float, end: float) -> None:
-        fl, swarms = self.inflight, self.registry.swarms
+        inflight, swarms = self.inflight, self.registry.swarms
         ids = np.fromiter(swarms, np.int64, len(swarms))
-        fl.fit(int(ids.max()) + 1 if len(ids) else 0)
-        ready = ids[fl.has[ids]]
+        inflight.fit(int(ids.max()) + 1 if len(ids) else 0)
+        ready = ids[inflight.has[ids]]
         if len(ready):
             p = self.decisions.perceive([swarms[i] for i in ready.tolist()], self.env.now)
             self._count(ready)

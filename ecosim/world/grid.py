@@ -1,0 +1,271 @@
+"""A uniform grid (cell list) over points, built once per tick in a few numpy passes.
+
+The swarm registry links the bots within sensor range of each other, and lone bots head
+for the nearest one they detect; both ask the same question of the same points, so one
+grid, of cells at least the range wide, answers both.  A point within the range of
+another is in the same cell or a neighbouring one, so only those candidates are
+measured.  Points carry a level (ground 0, wire 1): cells of different levels are never
+neighbours, as a large height gap between the levels would make them in a tree.
+
+The answers are those of ``scipy.spatial.cKDTree`` over the same points (``(x, y,
+level x gap)``), computed the same way (squared distances ``dx*dx + dy*dy`` compared
+with the squared bound), so a world that used the tree before draws the same numbers:
+:meth:`CellGrid.pairs` is ``query_pairs(r)`` (distance at most ``r``) and
+:meth:`CellGrid.second_nearest` is column 1 of ``query(points, k=2,
+distance_upper_bound=nextafter(r, inf))`` for points of the grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["CellGrid", "TreeIndex", "neighbour_index"]
+
+#: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
+#: passes, and answers the same
+GRID_MIN_POINTS = 1000
+_LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
+#: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
+#: about half the time of the default and answers the same queries
+TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
+
+_NO_PAIRS = np.zeros((0, 2), np.int64)
+_THREE = np.arange(3)
+
+
+def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(which range, value) for every value of the ranges ``[start, start + length)``."""
+    which = np.repeat(np.arange(len(lengths)), lengths)
+    offset = np.cumsum(lengths) - lengths
+    return which, starts[which] + (np.arange(len(which)) - offset[which])
+
+
+class CellGrid:
+    """Points ``(x, y)`` at ``level`` sorted into square cells of side ``side``.
+
+    Args:
+        x, y: positions.
+        level: 0 or 1 per point; points of different levels are never near.
+        side: the cell side, at least the largest distance asked about.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, level: np.ndarray, side: float) -> None:
+        n = len(x)
+        self.n = n
+        self.x, self.y, self.level = x, y, level
+        self.side = float(side)
+        self.inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
+        if not n:
+            self.order = self.start = self.count = self.cell = np.zeros(0, np.int64)
+            self.keys = np.zeros(0, np.int64)
+            self.nx, self.ny, self.x0, self.y0 = 3, 3, 0, 0
+            self.xs = self.ys = np.zeros(0)
+            return
+        ix = np.floor(x * self.inv).astype(np.int64)
+        iy = np.floor(y * self.inv).astype(np.int64)
+        self.x0, self.y0 = int(ix.min()), int(iy.min())
+        ix -= self.x0
+        iy -= self.y0
+        # one empty column and row on every side: a neighbour offset never wraps around
+        nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
+        self.ny = ny
+        key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
+        order = np.argsort(key, kind="stable")
+        sk = key[order]
+        first = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
+        self.nx = nx
+        self.order = order  # points by cell (ascending index within a cell)
+        self.keys = sk[first]  # occupied cells, ascending
+        self.start = first  # where each occupied cell's points begin in ``order``
+        self.count = np.diff(np.append(first, n))
+        # the occupied cell of every point, in sorted order
+        self.cell = np.repeat(np.arange(len(first)), self.count)
+        self.xs, self.ys = x[order], y[order]
+
+    def pairs(self, r: float) -> np.ndarray:
+        """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
+        if self.n < 2:
+            return _NO_PAIRS
+        keys, start, count = self.keys, self.start, self.count
+        # the occupied cells next to each occupied cell, half the neighbourhood (each pair
+        # of cells once): the east one, then the three above (cells are sorted by row, so
+        # those are the next entries after the first occupied cell at or after north-west)
+        last = len(keys) - 1
+        cells = np.arange(len(keys))
+        east = np.minimum(cells + 1, last)
+        a = [np.flatnonzero(keys[east] == keys + 1)]
+        b = [a[0] + 1]
+        north_west = keys + (self.nx - 1)
+        at = np.searchsorted(keys, north_west)[:, None] + _THREE  # (cells, 3)
+        c = np.minimum(at, last)
+        gap = keys[c] - north_west[:, None]
+        ok = np.flatnonzero(((gap >= 0) & (gap <= 2) & (at <= last)).ravel())
+        a.append(ok // 3)
+        b.append(c.ravel()[ok])
+        a, b = np.concatenate(a), np.concatenate(b)
+        # the points of cell a, each against every point of cell b
+        pair, p = _ranges(start[a], count[a])
+        b = b[pair]
+        each, q = _ranges(start[b], count[b])
+        p = p[each]
+        # within a cell: each point against the ones after it
+        multi = np.flatnonzero(count > 1)
+        _, p_in = _ranges(start[multi], count[multi])
+        after = np.repeat(start[multi] + count[multi], count[multi]) - p_in - 1
+        each, q_in = _ranges(p_in + 1, after)
+        p_in = p_in[each]
+        p, q = np.concatenate((p, p_in)), np.concatenate((q, q_in))
+        dx = self.xs[p] - self.xs[q]
+        dy = self.ys[p] - self.ys[q]
+        near = dx * dx + dy * dy <= r * r
+        i, j = self.order[p[near]], self.order[q[near]]
+        return np.column_stack([np.minimum(i, j), np.maximum(i, j)])
+
+    def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, point in sorted order) for every point in the nine cells around each of
+        ``cell_keys``: three rows of three consecutive cells, each row found from the
+        first occupied cell at or after its west end."""
+        keys, last = self.keys, len(self.keys) - 1
+        west = cell_keys[:, None] + np.array([-self.nx - 1, -1, self.nx - 1])  # (m, 3)
+        at = np.searchsorted(keys, west)[:, :, None] + _THREE  # (m, 3, 3)
+        c = np.minimum(at, last)
+        gap = keys[c] - west[:, :, None]
+        ok = (gap >= 0) & (gap <= 2) & (at <= last)
+        which, q = _ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
+        return which // 9, q
+
+    def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The level-0 cell of each place (places beyond the grid: an edge cell, whose
+        neighbours are then measured and found too far)."""
+        ix = np.clip(np.floor(x * self.inv).astype(np.int64) - self.x0 + 1, 0, self.nx - 1)
+        iy = np.clip(np.floor(y * self.inv).astype(np.int64) - self.y0 + 1, 0, self.ny - 1)
+        return iy * self.nx + ix
+
+    def nearest(
+        self, x: np.ndarray, y: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(distance, index) of the nearest level-0 grid point to each place ``(x, y)``
+        closer than ``bound`` (at most the side; inf/n beyond it), and whether that is the
+        tree's answer too (False when two points at different places tie)."""
+        m = len(x)
+        dist, idx = np.full(m, np.inf), np.full(m, self.n, np.int64)
+        if not m or not self.n:
+            return dist, idx, True
+        row, q = self._around(self._ground_keys(x, y))
+        dx = x[row] - self.xs[q]
+        dy = y[row] - self.ys[q]
+        d2 = dx * dx + dy * dy
+        inside = d2 < bound * bound
+        return self._kth(m, row[inside], q[inside], d2[inside], 0, dist, idx)
+
+    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(place, index) of every level-0 grid point at most ``r`` (per place, at most the
+        side) from each place, ascending by place then index (``query_ball_point``)."""
+        if not len(x) or not self.n:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        row, q = self._around(self._ground_keys(x, y))
+        dx = x[row] - self.xs[q]
+        dy = y[row] - self.ys[q]
+        near = dx * dx + dy * dy <= r[row] * r[row]
+        row, i = row[near], self.order[q[near]]
+        by = np.lexsort((i, row))
+        return row[by], i[by]
+
+    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
+        """:meth:`within`, one array of indices per place."""
+        row, idx = self.within(x, y, r)
+        bounds = np.searchsorted(row, np.arange(len(x) + 1)).tolist()
+        return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+    def second_nearest(
+        self, points: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """For grid points ``points``: (distance, index) of the second nearest grid point
+        (the point itself being the nearest) closer than ``bound`` (inf/n beyond it), and
+        whether that is the tree's answer too: False when two points at different places
+        tie for second (which one a tree names depends on its layout)."""
+        m = len(points)
+        dist, idx = np.full(m, np.inf), np.full(m, self.n, np.int64)
+        if not m or self.n < 2:
+            return dist, idx, True
+        at_sorted = np.empty(self.n, np.int64)
+        at_sorted[self.order] = np.arange(self.n)
+        row, q = self._around(self.keys[self.cell[at_sorted[points]]])
+        dx = self.x[points[row]] - self.xs[q]
+        dy = self.y[points[row]] - self.ys[q]
+        d2 = dx * dx + dy * dy
+        inside = d2 < bound * bound
+        return self._kth(m, row[inside], q[inside], d2[inside], 1, dist, idx)
+
+    def _kth(self, m: int, row: np.ndarray, q: np.ndarray, d2: np.ndarray, k: int,
+             dist: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The ``k``-th nearest (from 0) of each row's candidates into ``dist``/``idx``;
+        False if another candidate elsewhere is exactly as near (a tie a tree breaks by its
+        own layout)."""
+        by = np.lexsort((d2, row))
+        row, q, d2 = row[by], q[by], d2[by]
+        n_in = np.bincount(row, minlength=m)
+        has = n_in > k
+        at = (np.cumsum(n_in) - n_in + k)[has]
+        dist[has] = np.sqrt(d2[at])
+        idx[has] = self.order[q[at]]
+        kth = np.full(m, -1.0)
+        kth[has] = d2[at]
+        kx, ky = np.zeros(m), np.zeros(m)
+        kx[has], ky[has] = self.xs[q[at]], self.ys[q[at]]
+        tie = (d2 == kth[row]) & ((self.xs[q] != kx[row]) | (self.ys[q] != ky[row]))
+        return dist, idx, not tie.any()
+
+
+class TreeIndex:
+    """The same questions as :class:`CellGrid`, answered by a k-d tree over ``(x, y)``, or
+    ``(x, y, level x gap)`` when ``level`` is given (for a few points)."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, level: np.ndarray | None) -> None:
+        self.n = len(x)
+        self.x, self.y = x, y
+        pts = (np.column_stack([x, y]) if level is None
+               else np.column_stack([x, y, level * _LEVEL_GAP]))
+        self.tree = cKDTree(pts, **TREE_OPTS)
+
+    def pairs(self, r: float) -> np.ndarray:
+        """As :meth:`CellGrid.pairs`."""
+        return self.tree.query_pairs(r, output_type="ndarray")
+
+    def second_nearest(
+        self, points: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """As :meth:`CellGrid.second_nearest` (always the tree's answer)."""
+        d, j = self.tree.query(self.tree.data[points], k=2, distance_upper_bound=bound)
+        return d[:, 1], j[:, 1], True
+
+    def nearest(
+        self, x: np.ndarray, y: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """As :meth:`CellGrid.nearest` (the tree's points are on the ground)."""
+        d, j = self.tree.query(np.column_stack([x, y]), distance_upper_bound=bound)
+        return d, j, True
+
+    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`CellGrid.within`."""
+        hits = self.tree.query_ball_point(np.column_stack([x, y]), r)
+        sizes = np.fromiter(map(len, hits), np.int64, len(hits))
+        if not sizes.sum():
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.repeat(np.arange(len(hits)), sizes), np.concatenate(hits).astype(np.int64)
+
+    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list:
+        """As :meth:`CellGrid.hits` (lists, ascending)."""
+        return self.tree.query_ball_point(np.column_stack([x, y]), r)
+
+
+def neighbour_index(
+    x: np.ndarray, y: np.ndarray, level: np.ndarray | None, side: float
+) -> CellGrid | TreeIndex:
+    """A :class:`CellGrid` of cells ``side`` wide over the points, or for fewer than
+    :data:`GRID_MIN_POINTS` a :class:`TreeIndex` (the same answers); ``level`` None: all
+    on the ground."""
+    if len(x) < GRID_MIN_POINTS:
+        return TreeIndex(x, y, level)
+    return CellGrid(x, y, np.zeros(len(x), np.int8) if level is None else level, side)
