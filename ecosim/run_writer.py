@@ -6,12 +6,13 @@ runs at 100+ simulated seconds per wall second.  A writer *thread* would still t
 GIL from the simulation at every hand-over, and on a loaded machine each hand-over waits
 for the scheduler.  So the runner forks one writer process at the start of the run and
 sends it each finished episode's numpy columns through a pipe, out of band (pickle
-protocol 5: each column from its own memory, no pickled copy of an episode); the child builds the Arrow table (no pandas) and
-writes it.  The child runs at a lower priority (niceness 10), so on a busy machine it
-uses the time the simulation leaves instead of preempting it; the socket's send buffer
-is raised (to 4 MB where the kernel allows) so that a writer starved for a moment does
-not stop the simulation.  The pipe's buffer bounds what is in flight, so memory stays
-flat if the disk is slow: the simulation waits instead.
+protocol 5: each column from its own memory, no pickled copy of an episode); the child
+builds the Arrow table (no pandas) and writes it.  The child runs at a lower priority
+(niceness 10), so on a busy machine it uses the time the simulation leaves instead of
+preempting it; the socket's send buffer is raised (to 4 MB where the kernel allows) so
+that a writer starved for a moment does not stop the simulation.  The pipe's buffer
+bounds what is in flight, so memory stays flat if the disk is slow: the simulation waits
+instead.
 
 Episode files are committed in groups (:class:`_EpisodeFiles`): each is written whole to
 a temporary file; up to :data:`GROUP_FILES` of them, or those written in the last
