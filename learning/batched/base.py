@@ -576,15 +576,7 @@ class Population:
         tmp, out = self._scratch, self._out
         tmp.start(5 * 8 * total)
         out.start((11 + len(self._steps.extra_names)) * 8 * total + 8 * 16)
-        rep = tmp.take(total, np.int64)  # the step (0..m-1) of every row
-        rep[:] = 0
-        rep[starts[1:]] = 1
-        np.cumsum(rep, out=rep)
-        kpos = tmp.take(total, np.int64)  # the row's position k in A(s): 0, 1, .., n-1 per step
-        kpos[:] = 1
-        kpos[0] = 0
-        kpos[starts[1:]] = 1 - n_per[:-1]
-        np.cumsum(kpos, out=kpos)
+        rep, kpos = _row_positions(n_per, starts, total, tmp)
         g = np.take(rows, rep, out=tmp.take(total, np.int64))  # its row in the step buffer
         flat = tmp.take(total, np.int64)  # (step row, k) and (state, k) as flat indices
         K = self.K
@@ -632,14 +624,7 @@ class Population:
             "r_ref": r_ref,
         }
         for name in self._steps.extra_names:
-            v = c["x:" + name]
-            if v.dtype.kind in "iub":
-                cols[name] = gather(v, g) if v.dtype == np.int64 else v[g].astype(np.int64)
-            elif v.dtype.kind == "f":
-                cols[name] = gather(v, g) if v.dtype == np.float64 else v[g].astype(float)
-            else:
-                v = v[rows].tolist()
-                cols[name] = np.asarray([None if x is None else str(x) for x in v], object)[rep]
+            cols[name] = _extra_column(c["x:" + name], rows, g, rep, gather)
         return Ethogram(cols), self._per_slot(slot, starts, ends)
 
     def _agent_column(self, slot: np.ndarray, slot_rep: np.ndarray, rep: np.ndarray, gather):
@@ -708,3 +693,31 @@ class _TableView:
             return self[key]
         except KeyError:
             return default
+
+
+def _row_positions(n_per: np.ndarray, starts: np.ndarray, total: int,
+                   tmp: Any) -> tuple[np.ndarray, np.ndarray]:
+    """For ``total`` output rows, ``n_per[i]`` of them for step i from ``starts[i]``: the
+    step (0..m-1) of every row, and its position k in A(s) (0, 1, .., n-1 per step)."""
+    rep = tmp.take(total, np.int64)
+    rep[:] = 0
+    rep[starts[1:]] = 1
+    np.cumsum(rep, out=rep)
+    kpos = tmp.take(total, np.int64)
+    kpos[:] = 1
+    kpos[0] = 0
+    kpos[starts[1:]] = 1 - n_per[:-1]
+    np.cumsum(kpos, out=kpos)
+    return rep, kpos
+
+
+def _extra_column(v: np.ndarray, rows: np.ndarray, g: np.ndarray, rep: np.ndarray,
+                  gather: Any) -> np.ndarray:
+    """An extra ethogram column (size, charge, ...) for every output row: integers as int64,
+    floats as float64 (gathered into the arena when already of that type), others as text."""
+    if v.dtype.kind in "iub":
+        return gather(v, g) if v.dtype == np.int64 else v[g].astype(np.int64)
+    if v.dtype.kind == "f":
+        return gather(v, g) if v.dtype == np.float64 else v[g].astype(float)
+    vals = v[rows].tolist()
+    return np.asarray([None if x is None else str(x) for x in vals], object)[rep]
