@@ -199,7 +199,8 @@ class EcosimParallelEnv(ParallelEnv):
             knowledge that travels with bots (App. A), as ``ecosim run`` does.
     """
 
-    metadata: dict[str, Any] = {"name": "ecosim_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+    metadata: dict[str, Any] = {"name": "ecosim_v0", "render_modes": ["rgb_array"],
+                                "is_parallelizable": True}
 
     def __init__(self, scenario: Scenario, *, max_time: float, illegal_actions: str = "raise",
                  render_mode: str | None = None):
