@@ -29,9 +29,6 @@ __all__ = ["Adversaries"]
 _TURN = 0.6  # roaming heading noise (rad per sqrt(s))
 
 
-_GRID_MIN_POINTS = 1000  # fewer bots than this: the hunting tree takes them all
-
-
 class Adversaries:
     """Every adversary of every population.
 
@@ -78,7 +75,6 @@ class Adversaries:
         self.y = rng.uniform(0, geometry.height, n)
         self.heading = rng.uniform(0, 2 * np.pi, n)
         self.last_attack = np.full(n, -np.inf)
-        self._reach_of: dict[float, float] = {}  # step -> farthest reach in it
         self.attacks = 0
         if n:
             env.process(self._run())
@@ -134,12 +130,7 @@ class Adversaries:
 
     def _reach(self, dt: float) -> float:
         """The farthest an adversary senses or attacks in a step of ``dt``."""
-        reach = self._reach_of.get(dt)
-        if reach is None:
-            reach = max(float(self.sensor.max()),
-                        float((self.attack_range + self.speed * dt).max()))
-            self._reach_of[dt] = reach
-        return reach
+        return max(float(self.sensor.max()), float((self.attack_range + self.speed * dt).max()))
 
     def _tree_nearest(
         self, visible: np.ndarray, dt: float, reach: float
@@ -159,10 +150,9 @@ class Adversaries:
         attack range); a point within ``c`` of an adversary is in its cell or a
         neighbouring one, so the nearest bot and the attack hits of every adversary are
         the same as over all points, and in the same order (a subsequence).  Skipped (all
-        True) when the grid would be large beside the points.
+        True) when the grid would be large beside the points.  Only called on a
+        :class:`~ecosim.world.grid.CellGrid`'s tie, so on at least ``GRID_MIN_POINTS``.
         """
-        if len(x) < _GRID_MIN_POINTS:
-            return np.ones(len(x), bool)  # a grid costs more than it saves on few points
         c = 1.01 * self._reach(dt) + 1e-6
         w = self.geometry.width, self.geometry.height
         nx, ny = int(w[0] // c) + 1, int(w[1] // c) + 1

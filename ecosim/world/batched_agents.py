@@ -139,9 +139,7 @@ class BatchedControllers(Controllers):
 
     def _left(self, ev: Left) -> None:
         if ev.leavers:
-            snapshot = self.population.knowledge(self.slots[ev.swarm])
-            for u in ev.leavers:
-                self._carried[u] = snapshot
+            self._carry(self.population.knowledge(self.slots[ev.swarm]), ev.leavers)
 
     def _swarm_ended(self, ev: Ended) -> None:
         """The swarm's controller ends its episode now; its rows wait for the episode's."""
@@ -150,9 +148,7 @@ class BatchedControllers(Controllers):
         self._slot_of[ev.swarm] = -1
         pop.retire(sl)
         if ev.absorbed_by is None and ev.members:
-            snapshot = pop.knowledge(sl)
-            for u in ev.members:
-                self._carried[u] = snapshot
+            self._carry(pop.knowledge(sl), ev.members)
 
     def _bind(self, sid: int, sl: int) -> None:
         self.slots[sid] = sl

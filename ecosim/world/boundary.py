@@ -209,7 +209,7 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
         )
     if len(actions) > 16:  # many swarms: one table lookup finds any illegal action
         legal = np.zeros(len(actions), bool)
-        known = (actions >= 1) & (actions <= 12)
+        known = (actions >= 1) & (actions <= ACTION_MASKS.shape[1])
         legal[known] = ACTION_MASKS[batch.s[known], actions[known] - 1] == 1
         if legal.all():
             return

@@ -604,12 +604,8 @@ class Population:
             d = out.take(total, np.int8)
             d[:] = 0
             d[chosen] = 1
-        if self.q_is_p:
-            q = out.take(total, np.float64)
-            q[:] = p
-        else:
-            q = out.take(total, np.float64)
-            q[:] = np.nan
+        q = out.take(total, np.float64)
+        q[:] = p if self.q_is_p else np.nan
         cols: dict[str, np.ndarray] = {
             "episode": gather(self.episode, slot_rep),
             "t": gather(c["t"], g),
