@@ -308,13 +308,14 @@ def _run_on(client: Any, name: str, todo: list[_Todo], manifest: _Manifest, out:
     """
     from ecosim.sweep.shipping import ship_to_workers
 
-    shipped = ship_to_workers(client, {spec.method for spec, _, _ in todo})
-    if shipped:
-        manifest.data["shipped_modules"] = shipped
-    if local:
-        manifest.data["scheduler"] = f"local ({len(client.scheduler_info()['workers'])} workers)"
     futures: dict[Any, dict[str, Any]] = {}
     try:
+        shipped = ship_to_workers(client, {spec.method for spec, _, _ in todo})
+        if shipped:
+            manifest.data["shipped_modules"] = shipped
+        if local:
+            n_workers = len(client.scheduler_info()["workers"])
+            manifest.data["scheduler"] = f"local ({n_workers} workers)"
         with _progress(progress) as bar:
             task = bar.add_task(name, total=len(todo), done=0, failed=0, left=len(todo))
             futures = _submit(client, todo)
