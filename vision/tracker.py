@@ -36,14 +36,12 @@ import simpy.rt
 import learning
 from learning import seeding
 from learning.records import Manifest, write_ethogram
-from vision.cameras import Camera
 from vision.config import VisionConfig, parse_vision
 from vision.decisions import Decision, DecisionPoints
 from vision.devices import Devices, open_devices
 from vision.emulator import EmulatedController
 from vision.errors import ServoError
 from vision.recording import TrackerRecorder
-from vision.servo import Servo
 from vision.state import LOST, linear_reward
 
 __all__ = ["TRACKER_STREAMS", "Tracker", "run_tracker"]
@@ -159,10 +157,7 @@ class Tracker:
             rng_streams=seeding.spawn_keys(seqs),
         )
         self.dev: Devices | None = None
-        self.env: simpy.Environment | None = None
         self.emulator: EmulatedController | None = None
-        self.servo: Servo | None = None
-        self.camera: Camera | None = None
         self.counts = dict.fromkeys(
             ("frames", "motion_frames", "camera_moving_frames", "decisions", "episodes", "lost",
              "searches"), 0)
@@ -179,7 +174,7 @@ class Tracker:
     def _open(self) -> None:
         c = self.cfg
         self.dev = d = open_devices(c, faster_than_real_time=self.ftrt, rng=self.rng_rig)
-        self.env, self.emulator, self.servo, self.camera = d.env, d.emulator, d.servo, d.camera
+        self.emulator = d.emulator
         self.W, self.detector = d.W, d.detector
         self.points = DecisionPoints(c, d, self.rng_episodes)
         self.ctl = learning.make(c.method, rng=self.rng_ctl, agent="tracker", **c.params)
