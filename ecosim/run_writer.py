@@ -49,7 +49,6 @@ unsafe.
 from __future__ import annotations
 
 import errno
-import json
 import multiprocessing as mp
 import os
 import pickle
@@ -71,7 +70,9 @@ from learning.records import (
     abandon_manifest,
     ethogram_file_metadata,
     ethogram_path,
+    ethogram_run_values,
     fsync_dir,
+    json_metadata,
     with_run_columns,
 )
 
@@ -285,11 +286,6 @@ def _grow_send_buffer(conn: Connection, size: int = SEND_BUFFER) -> None:
 
 
 # -- the child process ----------------------------------------------------------------------
-def _json_metadata(metadata: dict[str, Any]) -> dict[bytes, bytes]:
-    """Schema metadata as ``learning.records.atomic_write_table`` stores it (JSON values)."""
-    return {str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()}
-
-
 class _EpisodeFiles:
     """The run's episode files, written whole to temporary files and committed in groups.
 
@@ -322,12 +318,11 @@ class _EpisodeFiles:
             given = Ethogram(payload).to_arrow() if isinstance(payload, dict) else payload
             table = with_run_columns(given, **self._run_values(metadata))
         md = dict(table.schema.metadata or {})
-        md.update(_json_metadata(ethogram_file_metadata(episode, metadata)))
+        md.update(json_metadata(ethogram_file_metadata(episode, metadata)))
         return table.replace_schema_metadata(md)
 
     def _run_values(self, metadata: dict[str, Any]) -> dict[str, Any]:
-        return {"run": metadata.get("run", self.root.name), "scenario": metadata.get("scenario"),
-                "method": metadata.get("method"), "seed": metadata.get("seed")}
+        return ethogram_run_values(self.root, metadata)
 
     def _prepare(self, names: list[str], arrays: list[pa.Array], n: int,
                  metadata: dict[str, Any]) -> None:
@@ -412,7 +407,7 @@ class _Trajectory:
     def __init__(self, run_dir: Path, name: str, metadata: dict[str, Any]) -> None:
         self.path = run_dir / name
         self.tmp = run_dir / f".{name}.{os.getpid()}.tmp"
-        self.meta = _json_metadata(metadata)
+        self.meta = json_metadata(metadata)
         self.writer: pq.ParquetWriter | None = None
         self.rows = 0
 

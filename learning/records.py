@@ -53,8 +53,10 @@ __all__ = [
     "check_printable",
     "episodes_on_disk",
     "ethogram_file_metadata",
+    "ethogram_run_values",
     "ethogram_path",
     "fsync_dir",
+    "json_metadata",
     "json_safe",
     "new_run_dir",
     "package_versions",
@@ -138,9 +140,7 @@ def atomic_write_table(
     """
     if metadata:
         md = dict(table.schema.metadata or {})
-        md.update({
-            str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()
-        })
+        md.update(json_metadata(metadata))
         table = table.replace_schema_metadata(md)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -203,11 +203,22 @@ def write_ethogram(
     path = ethogram_path(run_dir, episode)
     path.parent.mkdir(parents=True, exist_ok=True)
     table = ethogram.to_arrow() if isinstance(ethogram, Ethogram) else ethogram
-    table = with_run_columns(table, run=metadata.get("run", Path(run_dir).name),
-                             scenario=metadata.get("scenario"), method=metadata.get("method"),
-                             seed=metadata.get("seed"))
+    table = with_run_columns(table, **ethogram_run_values(run_dir, metadata))
     atomic_write_table(path, table, ethogram_file_metadata(episode, metadata))
     return path
+
+
+def json_metadata(metadata: Mapping[str, Any]) -> dict[bytes, bytes]:
+    """Parquet schema metadata as this module stores it: each value JSON-encoded."""
+    return {str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()}
+
+
+def ethogram_run_values(run_dir: str | Path, metadata: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`RUN_COLUMNS` values of an episode's rows: ``run`` (the run directory's
+    name unless ``metadata["run"]`` says otherwise), ``scenario``, ``method``, ``seed``."""
+    return {"run": metadata.get("run", Path(run_dir).name),
+            "scenario": metadata.get("scenario"), "method": metadata.get("method"),
+            "seed": metadata.get("seed")}
 
 
 def ethogram_file_metadata(episode: int, metadata: Mapping[str, Any]) -> dict[str, Any]:
