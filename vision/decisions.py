@@ -25,7 +25,12 @@ from vision.devices import Devices
 from vision.motion import Motion, direction
 from vision.state import reward, state
 
-__all__ = ["Action", "Decision", "DecisionPoints", "Frame"]
+__all__ = ["TRACKER_STREAMS", "Action", "Decision", "DecisionPoints", "Frame"]
+
+#: The tracker's random streams, spawned from its seed in this order (learning.seeding):
+#: the rig's devices, the §7 episode lengths of :class:`DecisionPoints`, the controller.
+#: The tracker and its Gymnasium env both use them.
+TRACKER_STREAMS = ("rig", "episodes", "controller")
 
 
 class Action(NamedTuple):

@@ -46,12 +46,11 @@ from gymnasium import spaces
 
 from learning import seeding
 from vision.config import VisionConfig, parse_vision
-from vision.decisions import Decision, DecisionPoints, Frame
+from vision.decisions import TRACKER_STREAMS, Decision, DecisionPoints, Frame
 from vision.devices import Devices, open_devices
 from vision.draw import draw_tracking
 from vision.errors import ConfigError, VisionError
 from vision.motion import Motion
-from vision.tracker import TRACKER_STREAMS
 
 __all__ = ["ENV_ID", "TrackerEnv"]
 

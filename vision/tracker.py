@@ -37,17 +37,14 @@ import learning
 from learning import seeding
 from learning.records import Manifest, write_ethogram
 from vision.config import VisionConfig, parse_vision
-from vision.decisions import Decision, DecisionPoints
+from vision.decisions import TRACKER_STREAMS, Decision, DecisionPoints
 from vision.devices import Devices, open_devices
 from vision.emulator import EmulatedController
 from vision.errors import ServoError
 from vision.recording import TrackerRecorder
 from vision.state import LOST, linear_reward
 
-__all__ = ["TRACKER_STREAMS", "Tracker", "run_tracker"]
-
-#: The tracker's random streams, spawned from its seed in this order (learning.seeding).
-TRACKER_STREAMS = ("rig", "episodes", "controller")
+__all__ = ["TRACKER_STREAMS", "Tracker", "run_tracker"]  # TRACKER_STREAMS: vision.decisions
 
 _log = logging.getLogger("vision.tracker")
 
