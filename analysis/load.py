@@ -392,10 +392,19 @@ class RunSet:
         return out
 
     def to_arrow(self, columns: list[str] | None = None) -> pa.Table:
-        """The selection as one Arrow table (run columns first, then ethogram columns)."""
+        """The selection as one Arrow table (run columns first, then ethogram columns);
+        what the runs' files declare (:data:`DECLARED`) is in its schema metadata (JSON)."""
+        table, declared = self._table(columns)
+        if declared:
+            table = table.replace_schema_metadata(
+                {k.encode(): json.dumps(v).encode() for k, v in declared.items()})
+        return table
+
+    def _table(self, columns: list[str] | None) -> tuple[pa.Table, dict[str, Any]]:
+        """The selection's table, and what its runs' files declare (by key, then run)."""
         dset, files, declared = self._dataset()
         if not files:
-            return pa.table({c: pa.array([], pa.string()) for c in ("run", "episode")})
+            return pa.table({c: pa.array([], pa.string()) for c in ("run", "episode")}), {}
         by_path = {p: (i, e) for i, e, p in files}
         # the run columns of schema-2 files (learning.records) come from the manifests here,
         # as they do for older files, so that every run reads alike
@@ -443,10 +452,7 @@ class RunSet:
             else:
                 col = pa.array(list(meta[c].to_numpy(object)), from_pandas=True).take(take)
             table = table.add_column(pos, c, col)
-        if declared:
-            table = table.replace_schema_metadata(
-                {k.encode(): json.dumps(v).encode() for k, v in declared.items()})
-        return table
+        return table, declared
 
     def to_pandas(self, columns: list[str] | None = None) -> pd.DataFrame:
         """The selection as one DataFrame (``run``, ``kind``, ``method`` categorical).
@@ -454,12 +460,11 @@ class RunSet:
         ``attrs`` holds what the runs' files declare (:data:`DECLARED`), by run id (a
         read-only :class:`Declared` map).
         """
-        table = self.to_arrow(columns)
+        table, declared = self._table(columns)
         df = table.to_pandas()
-        md = table.schema.metadata or {}
         for key in DECLARED:
-            if key.encode() in md:
-                df.attrs[key] = Declared(json.loads(md[key.encode()]))
+            if key in declared:
+                df.attrs[key] = Declared(declared[key])
         return df
 
 
