@@ -19,9 +19,75 @@ from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import World
 
-__all__ = ["Geometry", "Towers"]
+__all__ = ["Geometry", "TowerCells", "Towers"]
 
 _DUE_EPS = 1e-9  # s: towers fall due within this of last + interval (float rounding)
+_SEVERAL = -1  # TowerCells: a cell within reach of more than one tower
+
+
+class TowerCells:
+    """The towers within ``r`` of every square cell of side ``r``, built once (towers do not
+    move), for the nearest tower within ``r`` of many points in a few numpy passes.
+
+    A cell within reach of one tower answers directly: the point's distance to it,
+    ``sqrt(dx*dx + dy*dy)`` compared with the squared strict bound, as the k-d tree
+    computes it.  A cell within reach of several (towers closer than about ``3 r``) asks
+    ``tree``, so ties between towers are broken as the tree breaks them.
+
+    Args:
+        tx, ty: tower feet.
+        r: the range.
+        tree: the k-d tree over ``(tx, ty)``.
+    """
+
+    def __init__(self, tx: np.ndarray, ty: np.ndarray, r: float, tree: cKDTree) -> None:
+        self.r, self.tree, self.n = float(r), tree, len(tx)
+        self.inv = 1.0 / self.r
+        # cells reach two beyond every tower: a point off them is out of every tower's
+        # reach, and whatever cell its key names, its distance to the cell's tower says so
+        self.x0, self.y0 = float(tx.min()) - 2 * self.r, float(ty.min()) - 2 * self.r
+        self.nx = int((float(tx.max()) + 2 * self.r - self.x0) * self.inv) + 1
+        self.ny = int((float(ty.max()) + 2 * self.r - self.y0) * self.inv) + 1
+        ix, iy = self._cell(tx, ty)
+        ox, oy = (o.ravel() for o in np.meshgrid(np.arange(-2, 3), np.arange(-2, 3)))
+        cx, cy = (ix[:, None] + ox).ravel(), (iy[:, None] + oy).ravel()  # 5 x 5 cells around each
+        tower = np.repeat(np.arange(len(tx)), len(ox))
+        # distance from the tower to the cell's square, with a margin for the rounding of
+        # a point's cell: a tower within r of a point is in the cell's list
+        gx = np.maximum(np.abs(self.x0 + (cx + 0.5) * self.r - tx[tower]) - 0.5 * self.r, 0.0)
+        gy = np.maximum(np.abs(self.y0 + (cy + 0.5) * self.r - ty[tower]) - 0.5 * self.r, 0.0)
+        near = gx * gx + gy * gy <= (self.r * (1 + 1e-6)) ** 2
+        key, tower = cy[near] * self.nx + cx[near], tower[near]
+        keys, first, count = np.unique(key, return_index=True, return_counts=True)
+        # a sentinel cell past every key (searchsorted lands there for a cell with none),
+        # whose tower is n, the tree's "none"
+        self.keys = np.append(keys, np.iinfo(np.int64).max)
+        self.tower = np.append(np.where(count == 1, tower[first], _SEVERAL), self.n)
+        # the feet, and one far away read for "none" (n) and "several" (-1)
+        self.fx, self.fy = np.append(tx, np.inf), np.append(ty, np.inf)
+        self.bound = np.nextafter(self.r, np.inf)  # the tree's strict bound
+
+    def _cell(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return ((x - self.x0) * self.inv).astype(np.int64), ((y - self.y0) * self.inv).astype(
+            np.int64)
+
+    def nearest(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(distance, index) of the nearest tower within ``r`` of each point (inf, n: none),
+        as ``tree.query(points, distance_upper_bound=nextafter(r, inf))``."""
+        ix, iy = self._cell(x, y)
+        key = iy * self.nx + ix
+        at = np.searchsorted(self.keys, key)
+        j = np.where(self.keys[at] == key, self.tower[at], self.n)
+        dx, dy = self.fx[j] - x, self.fy[j] - y
+        d2 = dx * dx + dy * dy
+        inside = d2 < self.bound * self.bound  # the tree's test, on squared distances
+        d, i = np.where(inside, np.sqrt(d2), np.inf), np.where(inside, j, self.n)
+        several = np.flatnonzero(j == _SEVERAL)
+        if len(several):
+            d[several], i[several] = self.tree.query(
+                np.column_stack([x[several], y[several]]), distance_upper_bound=self.bound
+            )
+        return d, i
 
 
 class Geometry:
@@ -72,6 +138,9 @@ class Geometry:
         self._offset = np.concatenate(([0.0], np.cumsum(self.line_len + 1.0)))[:-1]
         self._garc = self.tarc + self._offset[self.tline]
         self.tree = cKDTree(np.column_stack([self.tx, self.ty])) if self.n_towers else None
+        # the swarms ask for the nearest tower within the detect range every decision step
+        self.cells = (TowerCells(self.tx, self.ty, world.tower_detect_range, self.tree)
+                      if self.n_towers else None)
 
     def wire_xyz(
         self, line: np.ndarray, arc: np.ndarray
@@ -95,8 +164,11 @@ class Geometry:
         """(distance on the plane, index) of the nearest tower foot to each point.
 
         With ``within``, only towers at most that far count (the search stops there, much
-        sooner): points with none get distance inf and index ``n_towers``.
+        sooner): points with none get distance inf and index ``n_towers``.  Within the
+        detect range, :attr:`cells` answers, the same.
         """
+        if self.cells is not None and within == self.cells.r:
+            return self.cells.nearest(np.asarray(x, float), np.asarray(y, float))
         bound = np.inf if within is None else np.nextafter(within, np.inf)  # strict bound
         d, i = self.tree.query(np.column_stack([x, y]), distance_upper_bound=bound)
         return d, i
