@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from ecosim.world.adversaries import SortedCells
 from ecosim.world.geometry import TowerCells
 
 # unit vectors with exact components: points this far along them are exactly at the range
@@ -43,3 +44,46 @@ def test_tower_cells_are_the_trees(seed: int) -> None:
     assert 0.05 < np.isfinite(d[:3000]).mean() < 0.9
     if r % 5 == 0:  # then r along _DIRS is whole metres: exactly r away
         assert np.isfinite(d[3000:3500]).all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_sorted_cells_are_the_trees(seed: int) -> None:
+    """Nearest closer than a strict bound and all within a radius (ascending), as the tree;
+    places exactly at the range and an ulp beyond, off the plane and far outside."""
+    rng = np.random.default_rng(seed)
+    n, side = [150, 900, 40][seed], 30.0
+    x, y = np.round(rng.uniform(0, 600, n) * 2) / 2, np.round(rng.uniform(0, 600, n) * 2) / 2
+    k = rng.integers(0, n, 800)
+    qx = np.concatenate((rng.uniform(-40, 640, 800), x[k] + rng.uniform(-40, 40, 800)))
+    qy = np.concatenate((rng.uniform(-40, 640, 800), y[k] + rng.uniform(-40, 40, 800)))
+    ex, ey = _at_range(rng, x, y, side, 300)
+    qx, qy = np.concatenate((qx, ex, [-1e5, 3e5])), np.concatenate((qy, ey, [5.0, -2e5]))
+    tree, bound = cKDTree(np.column_stack([x, y])), np.nextafter(side, np.inf)
+    d, j = tree.query(np.column_stack([qx, qy]), distance_upper_bound=bound)
+    cells = SortedCells(x, y, side)
+    got_d, got_j, exact = cells.nearest(qx, qy, bound)
+    found = np.isfinite(d)
+    assert 0.05 < found[:1600].mean() < 0.99 and found[1600:1900].all()
+    np.testing.assert_array_equal(got_d, d)
+    if exact:
+        np.testing.assert_array_equal(got_j, j)
+    else:  # a tie (points on a half-metre grid): only the distance is the tree's
+        np.testing.assert_array_equal(got_j[~found], n)
+    r = rng.uniform(1.0, side, len(qx))
+    r[1600:1900] = side  # exactly as far as a point: included
+    want = tree.query_ball_point(np.column_stack([qx, qy]), r)
+    place, idx = cells.within(qx, qy, r)
+    assert place.tolist() == [p for p, hits in enumerate(want) for _ in hits]
+    assert idx.tolist() == [i for hits in want for i in hits]
+    assert [h.tolist() for h in cells.hits(qx, qy, r)] == [list(w) for w in want]
+
+
+def test_sorted_cells_flag_a_tie() -> None:
+    """Two points exactly as near (at different places, or at one place): not exact, so the
+    caller asks the tree; one point nearest: exact."""
+    x, y = np.array([10.0, -10.0, 100.0, 100.0]), np.array([0.0, 0.0, 50.0, 50.0])
+    cells = SortedCells(x, y, 30.0)
+    assert not cells.nearest(np.array([0.0]), np.array([5.0]), 20.0)[2]
+    assert not cells.nearest(np.array([100.0]), np.array([60.0]), 20.0)[2]
+    d, j, exact = cells.nearest(np.array([8.0, 0.0]), np.array([0.0, -500.0]), 20.0)
+    assert exact and d.tolist() == [2.0, np.inf] and j.tolist() == [0, 4]
