@@ -43,14 +43,16 @@ __all__ = ["Swarm", "SwarmRegistry"]
 
 
 
-def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
-    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels).
+def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
+    each component's smallest node).
 
-    Hook-and-compress on arrays (every root hooks onto the smallest root it touches, then
+    Hook-and-compress on arrays (every root hooks onto a smaller root it touches, then
     pointers jump to their roots), so the cost is a few vectorised passes over the edges.
-    Labels are numbered in the order of each component's smallest node, as
-    ``scipy.sparse.csgraph.connected_components`` numbers them, at a fraction of the cost
-    of building a sparse matrix for a few hundred edges.
+    Pointers only ever point down, so a component's root is its smallest node, and labels
+    are numbered in the order of those roots, as ``scipy.sparse.csgraph.connected_components``
+    numbers them, at a fraction of the cost of building a sparse matrix for a few hundred
+    edges.
     """
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
@@ -60,21 +62,29 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
         if not diff.any():
             break
         i, j, pi, pj = i[diff], j[diff], pi[diff], pj[diff]
-        np.minimum.at(parent, np.maximum(pi, pj), np.minimum(pi, pj))
+        # a root touched by several smaller ones keeps one of them: any will do
+        parent[np.maximum(pi, pj)] = np.minimum(pi, pj)
         while True:
             pp = parent[parent]
             if (pp == parent).all():
                 break
             parent = pp
-    roots, lab = np.unique(parent, return_inverse=True)
-    return len(roots), lab
+    roots = np.flatnonzero(parent == np.arange(n))
+    rank = np.zeros(n, np.int64)
+    rank[roots] = np.arange(len(roots))
+    return len(roots), rank[parent], roots
 
 
 def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
     """Where a swarm is, for its events (no position once it has no members)."""
     if not len(members):
         return None, None
-    return float(b.x[members].mean()), float(b.y[members].mean())
+    return _mean(b.x[members]), _mean(b.y[members])
+
+
+def _mean(v: np.ndarray) -> float:
+    """``float(v.mean())`` without the method's overhead: the same sum, divided the same way."""
+    return float(np.add.reduce(v) / len(v))
 
 
 class Swarm:
@@ -161,21 +171,6 @@ class SwarmRegistry:
     def _carriers(self, idx: np.ndarray) -> tuple[int, ...]:
         return self._uids(idx[self.bots.alive[idx]])
 
-    def create(self, members: np.ndarray, t: float) -> Swarm:
-        """Form a new swarm from lone bots; its learner starts from the leader's knowledge."""
-        b = self.bots
-        sid = self._next_id
-        self._next_id += 1
-        sw = Swarm(sid, np.sort(members), t, self.inflight)
-        leader = self.elect(sw)
-        self.events.append(Formed(sid, self._uids(sw.members), int(b.uid[leader]), t))
-        b.swarm[sw.members] = sid
-        self.swarms[sid] = sw
-        self.event_log.emit("swarm_formed", t, *_centre(b, sw.members), swarm=sid,
-                         size=len(sw.members), leader=b.uid[leader])
-        self.stats["swarms_formed"] += 1
-        return sw
-
     def join(self, sw: Swarm, newcomers: np.ndarray) -> None:
         """Add bots to ``sw`` and re-elect; a newcomer that becomes leader brings its knowledge."""
         b = self.bots
@@ -236,7 +231,7 @@ class SwarmRegistry:
 
     def update(self, t: float) -> None:
         """Re-link all bots and form, merge, split and disperse swarms accordingly."""
-        b, rule = self.bots, self.rule
+        b = self.bots
         self.remove_lost(t)
         # members of a climbing (busy) swarm are all on a tower, so they are not linked
         linked = b.alive & ~b.dormant & (b.cooldown_until <= t) & (b.support != TOWER)
@@ -247,45 +242,71 @@ class SwarmRegistry:
             return
         # only bots at the same level are linked: the grid keeps ground and wires apart
         self.grid = neighbour_index(b.x[idx], b.y[idx], b.support[idx] == WIRE, self.range)
-        pairs = self.grid.pairs(self.range)
-        n = len(idx)
-        ncomp, lab = components(n, pairs)
-        sw_of = b.swarm[idx]
+        ncomp, lab, first = components(len(idx), self.grid.pairs(self.range))
         size = np.bincount(lab, minlength=ncomp)
         self.grid_group = size[lab]  # size of each linked bot's group
-        cmin = np.full(ncomp, np.iinfo(np.int64).max)
-        cmax = np.full(ncomp, -2, np.int64)
-        np.minimum.at(cmin, lab, sw_of)
-        np.maximum.at(cmax, lab, sw_of)
-        # swarms spread over several groups (or missing from the graph) are unstable
-        in_sw = sw_of >= 0
-        split = set()
-        if in_sw.any():
-            u, inv = np.unique(sw_of[in_sw], return_inverse=True)
-            lmin = np.full(len(u), n, np.int64)
-            lmax = np.full(len(u), -1, np.int64)
-            np.minimum.at(lmin, inv, lab[in_sw])
-            np.maximum.at(lmax, inv, lab[in_sw])
-            cnt = np.bincount(inv, minlength=len(u))
-            sizes = np.bincount(b.swarm[b.swarm >= 0], minlength=int(u[-1]) + 1)[u]
-            bad = (lmin != lmax) | (cnt != sizes)
-            split = set(u[bad].tolist())
-        stable = ((cmin == cmax) & (cmin >= 0) & (size <= rule.max_size)) | (
-            (cmax < 0) & (size < rule.min_size)
-        )
-        if split:
-            stable &= ~np.isin(cmin, list(split)) & ~np.isin(cmax, list(split))
+        sw_of = b.swarm[idx]
+        split = self._broken(sw_of, lab, linked)
+        stable = self._stable(sw_of, lab, first, size, split)
         if stable.all():
             return
-        for sid in sorted(split):
+        for sid in split:
             self._split(self.swarms[sid], idx, lab, t)
+        self._settle_unstable(idx, lab, size, stable, t)
+
+    def _broken(self, sw_of: np.ndarray, lab: np.ndarray, linked: np.ndarray) -> list[int]:
+        """Swarms spread over several groups, or with members missing from the graph
+        (ascending ids; a swarm with no linked member at all is climbing, and left alone)."""
+        in_sw = sw_of >= 0
+        sids, labs = sw_of[in_sw], lab[in_sw]
+        if not len(sids):
+            return []
+        # any member's group will do as its swarm's: a member elsewhere breaks the swarm
+        ref = np.empty(self._next_id, np.int64)
+        ref[sids] = labs
+        bad = sids[ref[sids] != labs]
+        swarm = self.bots.swarm
+        missing = swarm[(swarm >= 0) & ~linked]
+        if len(missing):
+            seen = np.zeros(self._next_id, bool)
+            seen[sids] = True
+            bad = np.concatenate((bad, missing[seen[missing]]))
+        return sorted(set(bad.tolist())) if len(bad) else []
+
+    def _stable(self, sw_of: np.ndarray, lab: np.ndarray, first: np.ndarray, size: np.ndarray,
+                split: list[int]) -> np.ndarray:
+        """Per group: nothing to do (exactly one whole swarm within bounds, or lone bots too
+        few to form one)."""
+        rule = self.rule
+        ref = sw_of[first]  # the swarm of each group's smallest node (-1: lone)
+        mixed = np.zeros(len(first), bool)
+        mixed[lab[sw_of != ref[lab]]] = True
+        stable = ~mixed & np.where(ref >= 0, size <= rule.max_size, size < rule.min_size)
+        if split:
+            stable &= ~np.isin(ref, split)
+        return stable
+
+    def _settle_unstable(self, idx: np.ndarray, lab: np.ndarray, size: np.ndarray,
+                         stable: np.ndarray, t: float) -> None:
+        """Settle the unstable groups in label order; groups of lone bots that make a swarm
+        form it from data computed for all of them at once."""
+        rule = self.rule
         # only the bots of unstable groups, grouped by label (ascending index within each)
-        unstable = np.flatnonzero(~stable)
         sel = np.flatnonzero(~stable[lab])
-        order = sel[np.argsort(lab[sel], kind="stable")]
-        bounds = np.concatenate(([0], np.cumsum(size[unstable])))
-        for i in range(len(unstable)):
-            self._settle(idx[order[bounds[i] : bounds[i + 1]]], t)
+        bots = idx[sel[np.argsort(lab[sel], kind="stable")]]
+        n_g = size[~stable]
+        bounds = np.concatenate(([0], np.cumsum(n_g)))
+        lo, hi = bounds[:-1], bounds[1:]
+        lone = np.maximum.reduceat(self.bots.swarm[bots], lo) < 0  # after the splits
+        forming = lone & (n_g >= rule.min_size) & (n_g <= rule.max_size)
+        new = _NewSwarms(self, bots[np.repeat(forming, n_g)], n_g[forming], t)
+        k = 0
+        for f, a, z in zip(forming.tolist(), lo.tolist(), hi.tolist(), strict=True):
+            if f:
+                new.create(k)
+                k += 1
+            else:
+                self._settle(bots[a:z], t)
 
     def _split(self, sw: Swarm, idx: np.ndarray, lab: np.ndarray, t: float) -> None:
         pos = np.searchsorted(idx, sw.members)
@@ -299,6 +320,7 @@ class SwarmRegistry:
         self.leave(sw, sw.members[labels != keep], t)
 
     def _settle(self, group: np.ndarray, t: float) -> None:
+        """One unstable group that holds a swarm, or too many or too few bots for one."""
         b, rule = self.bots, self.rule
         # sorted(set()) on a few ids: np.unique costs ~20x more on arrays this small
         sids = [s for s in sorted(set(b.swarm[group].tolist())) if s >= 0 and s in self.swarms]
@@ -315,9 +337,6 @@ class SwarmRegistry:
             for s in sids:
                 self.dissolve(self.swarms[s], t)
             return
-        if not sids:
-            self.create(group, t)
-            return
         # merge: the swarm whose leader has survived longest absorbs the others
         keep = min((self.swarms[s] for s in sids), key=lambda s: (b.born[s.leader], s.leader))
         for s in sids:
@@ -326,3 +345,41 @@ class SwarmRegistry:
         lone = group[b.swarm[group] < 0]
         if len(lone):
             self.join(keep, lone)
+
+
+class _NewSwarms:
+    """The swarms one update forms from groups of lone bots, ``members`` (ascending within
+    each group) in runs of ``sizes``: ids, leaders, uids and places for all of them at once;
+    :meth:`create` then makes the k-th, in the update's order of groups."""
+
+    def __init__(self, reg: SwarmRegistry, members: np.ndarray, sizes: np.ndarray,
+                 t: float) -> None:
+        b = reg.bots
+        self.reg, self.members, self.t = reg, members, t
+        n = len(sizes)
+        group = np.repeat(np.arange(n), sizes)
+        start = np.cumsum(sizes) - sizes
+        # the leader, as SwarmRegistry.elect makes it: earliest birth, lowest index on a tie
+        leader = members[np.lexsort((members, b.born[members], group))[start]]
+        sids = np.arange(reg._next_id, reg._next_id + n)
+        reg._next_id += n
+        b.swarm[members] = np.repeat(sids, sizes)
+        self.sids, self.leader = sids.tolist(), leader.tolist()
+        self.start, self.end = start.tolist(), (start + sizes).tolist()
+        self.uid = b.uid[members].tolist()
+        self.leader_uid = b.uid[leader]
+        self.x, self.y = b.x[members], b.y[members]
+
+    def create(self, k: int) -> Swarm:
+        """Form the k-th new swarm; its learner starts from the leader's knowledge."""
+        reg, t = self.reg, self.t
+        a, z, sid = self.start[k], self.end[k], self.sids[k]
+        sw = Swarm(sid, self.members[a:z], t, reg.inflight)
+        sw.leader = self.leader[k]
+        reg.events.append(Formed(sid, tuple(self.uid[a:z]), int(self.leader_uid[k]), t))
+        reg.swarms[sid] = sw
+        if reg.event_log.enabled:
+            reg.event_log.emit("swarm_formed", t, _mean(self.x[a:z]), _mean(self.y[a:z]),
+                               swarm=sid, size=z - a, leader=self.leader_uid[k])
+        reg.stats["swarms_formed"] += 1
+        return sw

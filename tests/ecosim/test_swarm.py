@@ -233,7 +233,8 @@ def test_dissolved_swarm_rows_stay_in_the_episode():
 
 
 def test_components_match_scipy():
-    """The vectorised connected components give scipy.sparse.csgraph's labels."""
+    """The vectorised connected components give scipy.sparse.csgraph's labels, and each
+    component's smallest node."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -243,10 +244,11 @@ def test_components_match_scipy():
     rng = np.random.default_rng(1)
     for n, r in ((1, 1.0), (50, 0.0), (300, 30.0), (2000, 40.0), (500, 200.0)):
         pairs = cKDTree(rng.uniform(0, 1000, (n, 2))).query_pairs(r, output_type="ndarray")
-        k, lab = components(n, pairs)
+        k, lab, first = components(n, pairs)
         g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
         k2, lab2 = connected_components(g, directed=False)
         assert k == k2 and lab.tolist() == lab2.tolist()
+        assert first.tolist() == [int(np.flatnonzero(lab2 == c)[0]) for c in range(k2)]
 
 
 def test_lone_bot_searches_out_a_bot_in_range():
