@@ -60,6 +60,7 @@ class Controllers:
     def __init__(self, cfg: ControllerSpec, seeds: np.random.SeedSequence) -> None:
         self.cfg = cfg
         self.seeds = seeds
+        self.children = seeding.Children(seeds)  # one stream per controller, in turn
         learning.make(
             cfg.method, rng=np.random.default_rng(0), decide_by_reward=cfg.decide_by_reward,
             **cfg.params,
@@ -74,7 +75,7 @@ class Controllers:
         c = self.cfg
         ctl = learning.make(
             c.method,
-            rng=seeding.child(self.seeds),  # spawn key: swarms key + (k,), k-th swarm formed
+            rng=self.children.next(),  # spawn key: swarms key + (k,), k-th swarm formed
             agent=sid,
             decide_by_reward=c.decide_by_reward,
             **c.params,

@@ -29,7 +29,6 @@ from ecosim.world.boundary import (
     Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
 )
 from ecosim.world.clock import EpisodeRecord
-from learning import seeding
 from learning.batched import make_population, population_names
 
 __all__ = ["BatchedControllers", "batchable"]
@@ -122,7 +121,7 @@ class BatchedControllers(Controllers):
 
     def _formed(self, ev: Formed) -> None:
         pop = self.population
-        sl = pop.alloc(seeding.child(self.seeds), agent=ev.swarm, episode=self.episode)
+        sl = pop.alloc(self.children.next(), agent=ev.swarm, episode=self.episode)
         knowledge = self._carried.get(ev.leader)
         if knowledge is not None:
             pop.load_knowledge(sl, knowledge)

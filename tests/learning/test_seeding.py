@@ -43,6 +43,25 @@ def test_children_are_spawned_in_turn_with_extended_keys():
     assert first.random() != second.random()
 
 
+def test_children_give_the_streams_child_gives():
+    """``Children`` hands out, in turn, exactly ``child``'s generators: across a block of
+    precomputed states, for seeds of one or many words and keys of any length, starting
+    after the children the sequence had spawned; spawning from them is the same too."""
+    n = seeding.Children.BLOCK + 3
+    for seed, key in ((1, (6,)), (2**70 + 5, (1, 2)), (None, ()), ([3, 2**40], (2**33,))):
+        seq = np.random.SeedSequence(seed, spawn_key=key)
+        ref = np.random.SeedSequence(seq.entropy, spawn_key=key)
+        seq.spawn(2), ref.spawn(2)
+        kids = seeding.Children(seq)
+        assert kids.exact
+        for k in range(n):
+            ours, theirs = kids.next(), seeding.child(ref)
+            if k in (0, n - 1):
+                assert ours.bit_generator.seed_seq.spawn_key == (*key, 2 + k)
+                assert ours.spawn(1)[0].random(2).tolist() == theirs.spawn(1)[0].random(2).tolist()
+            assert ours.random(3).tolist() == theirs.random(3).tolist()
+
+
 def test_keyed_streams_depend_on_the_key_only():
     """The same (seed, key) gives the same stream; another key another one."""
     assert seeding.keyed(7, 3).random(3).tolist() == seeding.keyed(7, 3).random(3).tolist()
