@@ -41,6 +41,20 @@ def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.nda
     return which, starts[which] + (np.arange(len(which)) - offset[which])
 
 
+def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(order, sorted keys): the points by cell key, ascending index within a cell.
+
+    ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key * n +
+    index`` when they fit in 63 bits (a stable argsort costs several times as much at
+    10,000 points)."""
+    n = len(key)
+    if (int(key.max()) + 1) * n > np.iinfo(np.int64).max:
+        order = np.argsort(key, kind="stable")
+        return order, key[order]
+    packed = np.sort(key * n + np.arange(n))
+    return packed % n, packed // n
+
+
 class CellGrid:
     """Points ``(x, y)`` at ``level`` sorted into square cells of side ``side``.
 
@@ -71,8 +85,7 @@ class CellGrid:
         nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
         self.ny = ny
         key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
-        order = np.argsort(key, kind="stable")
-        sk = key[order]
+        order, sk = _by_cell(key)
         first = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
         self.nx = nx
         self.order = order  # points by cell (ascending index within a cell)
@@ -97,11 +110,12 @@ class CellGrid:
         a = [np.flatnonzero(keys[east] == keys + 1)]
         b = [a[0] + 1]
         north_west = keys + (self.nx - 1)
-        at = np.searchsorted(keys, north_west)[:, None] + _THREE  # (cells, 3)
+        # (3, cells), not (cells, 3): numpy's inner loops then run along the cells
+        at = np.searchsorted(keys, north_west) + _THREE[:, None]
         c = np.minimum(at, last)
-        gap = keys[c] - north_west[:, None]
+        gap = keys[c] - north_west
         ok = np.flatnonzero(((gap >= 0) & (gap <= 2) & (at <= last)).ravel())
-        a.append(ok // 3)
+        a.append(ok % len(keys))
         b.append(c.ravel()[ok])
         a, b = np.concatenate(a), np.concatenate(b)
         # the points of cell a, each against every point of cell b
@@ -125,15 +139,17 @@ class CellGrid:
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
         ``cell_keys``: three rows of three consecutive cells, each row found from the
-        first occupied cell at or after its west end."""
-        keys, last = self.keys, len(self.keys) - 1
-        west = cell_keys[:, None] + np.array([-self.nx - 1, -1, self.nx - 1])  # (m, 3)
-        at = np.searchsorted(keys, west)[:, :, None] + _THREE  # (m, 3, 3)
+        first occupied cell at or after its west end.  Laid out (3, 3, m), so that numpy's
+        inner loops run along the m places: rows come in no order, but each row's points
+        come by cell, as the callers' stable sorts by row expect."""
+        keys, last, m = self.keys, len(self.keys) - 1, len(cell_keys)
+        west = cell_keys + np.array([-self.nx - 1, -1, self.nx - 1])[:, None]  # (3, m)
+        at = np.searchsorted(keys, west)[:, None, :] + _THREE[:, None]  # (3, 3, m)
         c = np.minimum(at, last)
-        gap = keys[c] - west[:, :, None]
+        gap = keys[c] - west[:, None, :]
         ok = (gap >= 0) & (gap <= 2) & (at <= last)
         which, q = _ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
-        return which // 9, q
+        return which % m, q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose

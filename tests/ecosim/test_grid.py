@@ -136,3 +136,15 @@ def test_few_points_take_the_tree_with_the_same_answers() -> None:
     for got, want in zip(ground.within(qx, qy, r), flat.within(qx, qy, r)):
         np.testing.assert_array_equal(got, want)
     assert isinstance(neighbour_index(x[:1], y[:1], None, R).pairs(R), np.ndarray)
+
+
+def test_points_by_cell_are_a_stable_argsort():
+    """The cell order is ``argsort(key, kind="stable")``: packed into one plain sort, and
+    for keys too large to pack."""
+    from ecosim.world.grid import _by_cell
+
+    rng = np.random.default_rng(4)
+    for key in (rng.integers(0, 50, 3000), rng.integers(2**60, 2**62, 40).repeat(3)):
+        order, sk = _by_cell(key)
+        want = np.argsort(key, kind="stable")
+        assert order.tolist() == want.tolist() and sk.tolist() == key[want].tolist()
