@@ -118,11 +118,13 @@ class Bots:
         """``k`` new bots born at ``t`` (placed as at the start); returns their slots.
 
         Slots of removed bots are reused, so the arrays grow only when the population
-        itself does.
+        itself does, and by an eighth (every tick works on whole arrays: doubling them
+        for a few arrivals would double its cost; an arrival takes the lowest free slot,
+        so how much they grow changes no slot).
         """
         free = np.flatnonzero(~self.alive & (self.swarm < 0))[:k]
         if len(free) < k:
-            self._grow(max(k - len(free), self.n))
+            self._grow(max(k - len(free), self.n // 8, 1))
             free = np.flatnonzero(~self.alive & (self.swarm < 0))[:k]
         x, y = self._place(k)
         c = self.cfg

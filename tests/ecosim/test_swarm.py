@@ -267,3 +267,36 @@ def test_lone_bot_rests_when_low():
     place(sim, [(100, 100)])
     sim.run(until=2.0)
     assert (sim.bots.x[0], sim.bots.y[0]) == (100.0, 100.0)
+
+
+def test_swarms_formed_in_one_update_in_group_order():
+    """Groups of lone bots formed at once get ids in the order of their smallest bot, the
+    leader elect would choose (earliest birth, then lowest index), and their events and
+    centres in that order."""
+    from ecosim.world.boundary import Formed
+
+    sim = Simulation(quiet(9))
+    place(sim, [(500, 100), (100, 100), (120, 100), (300, 100), (310, 100), (320, 100),
+                (700, 100), (720, 100), (510, 100)])
+    sim.bots.born[:] = [0.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+    reg = sim.registry
+    reg.update(0.0)
+    formed = [e for e in sim.world.take_events() if isinstance(e, Formed)]
+    assert [(e.swarm, e.members, e.leader) for e in formed] == [
+        (0, (0, 8), 0), (1, (1, 2), 1), (2, (3, 4, 5), 4), (3, (6, 7), 6)]
+    assert [(s.id, s.leader, s.members.tolist()) for s in reg.swarms.values()] == [
+        (0, 0, [0, 8]), (1, 1, [1, 2]), (2, 4, [3, 4, 5]), (3, 6, [6, 7])]
+    log = sim.world.event_log.take().to_pylist()
+    assert [(r["swarm"], r["x"]) for r in log if r["kind"] == "swarm_formed"] == [
+        (0, 505.0), (1, 110.0), (2, 310.0), (3, 710.0)]
+    assert sim.bots.swarm.tolist() == [0, 1, 1, 2, 2, 2, 3, 3, 0]
+
+
+def test_arrivals_grow_the_arrays_by_an_eighth_into_the_lowest_free_slots():
+    """A full population grows by an eighth for an arrival; freed slots are taken first."""
+    sim = Simulation(quiet(16))
+    b = sim.bots
+    assert b.add(1, 1.0).tolist() == [16] and b.n == 18
+    assert b.add(2, 1.0).tolist() == [17, 18] and b.n == 20
+    b.kill(np.array([3]), "test")
+    assert b.add(1, 2.0).tolist() == [3] and b.uid[3] == 19
