@@ -81,12 +81,12 @@ class LoneBots:
         grid, linked = reg.grid, reg.grid_idx
         if grid is None or len(linked) < 2 or not len(mv):
             return
-        pos = np.searchsorted(linked, mv)
-        last = len(linked) - 1
-        ok = (pos < len(linked)) & (linked[np.minimum(pos, last)] == mv)
+        at = np.full(len(b.x), -1)  # each bot's place among the linked ones (-1: none)
+        at[linked] = np.arange(len(linked))
+        pos = at[mv]
         # only a bot whose group holds others can detect one (a lone bot in a group of one
         # sees nobody in range: with min_size 2 that is every lone bot once swarms formed)
-        ok &= reg.grid_group[np.minimum(pos, last)] >= 2
+        ok = (pos >= 0) & (reg.grid_group[pos] >= 2)
         if not ok.any():
             return
         rows = np.flatnonzero(ok)
