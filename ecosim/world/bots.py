@@ -184,20 +184,17 @@ class Bots:
     def energy(self, dt: float, irradiance: float, t: float) -> np.ndarray:
         """One tick of drain and solar gain; returns the bots that shut down this tick."""
         c = self.cfg
-        act = self.activity
         drain = np.array(
             [c.idle_drain, c.move_drain, c.move_drain * c.rapid_drain_factor, c.idle_drain, 0.0]
-        )[act]
-        f = c.passive_solar  # solar cells collect whatever the bot does; Recharge faces the sun
-        gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])[act]
-        gain_f = np.where(self.dormant, SHUTDOWN_SOLAR_FRACTION, gain_f)
-        drain = np.where(self.dormant, 0.0, drain)
-        alive = self.alive
-        self.charge = np.where(
-            alive,
-            np.clip(self.charge + dt * (c.solar_recharge * irradiance * gain_f - drain), 0.0, 1.0),
-            self.charge,
         )
+        f = c.passive_solar  # solar cells collect whatever the bot does; Recharge faces the sun
+        gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])
+        # the change of charge per activity (a shut-down bot's whatever it was doing), then
+        # per bot: the same operations on the same numbers as per bot throughout
+        step = (dt * (c.solar_recharge * irradiance * gain_f - drain))[
+            np.where(self.dormant, SHUTDOWN, self.activity)]
+        alive = self.alive
+        self.charge = np.where(alive, np.clip(self.charge + step, 0.0, 1.0), self.charge)
         off = alive & ~self.dormant & (self.charge <= 0.0)
         off_idx = np.flatnonzero(off)
         if len(off_idx):
