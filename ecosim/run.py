@@ -40,7 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 import pyarrow as pa
 
-from ecosim.run_writer import make_writer
+from ecosim.run_writer import start_writer
 from ecosim.scenario import Scenario
 from ecosim.world.tables import DANGER_STATES
 from learning.ethogram import Ethogram
@@ -343,14 +343,19 @@ class Run:
             return self._execute(on_progress)
 
     def _execute(self, on_progress: Callable[[float], None] | None) -> RunResult:
-        sim = self.factory(self.scenario)
-        if self._stop_requested:
-            raise KeyboardInterrupt(self._stop_requested)
-        self.run_dir = make_run_dir(self.out, self.scenario)
+        writer = start_writer(self.writer_kind)  # its start-up overlaps the world's
+        try:
+            sim = self.factory(self.scenario)
+            if self._stop_requested:
+                raise KeyboardInterrupt(self._stop_requested)
+            self.run_dir = make_run_dir(self.out, self.scenario)
+            manifest = self._manifest(sim)
+        except BaseException:
+            writer.discard()
+            raise
         sc = self.scenario
-        manifest = self._manifest(sim)
         self._metadata = self.file_metadata()
-        self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
+        self._writer = writer.open(self.run_dir, TRAJECTORIES, self._metadata)
         keep_traj = sc.output.trajectory_interval > 0
         self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
         self._take_events = getattr(sim, "take_records", None) if sc.output.events else None

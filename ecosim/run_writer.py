@@ -4,15 +4,18 @@ Writing a Parquet file and fsyncing it costs about a millisecond on an idle disk
 more on a busy one, which is several per cent of an episode's wall time when the world
 runs at 100+ simulated seconds per wall second.  A writer *thread* would still take the
 GIL from the simulation at every hand-over, and on a loaded machine each hand-over waits
-for the scheduler.  So the runner forks one writer process at the start of the run and
-sends it each finished episode's numpy columns through a pipe, out of band (pickle
-protocol 5: each column from its own memory, no pickled copy of an episode); the child
-builds the Arrow table (no pandas) and writes it.  The child runs at a lower priority
-(niceness 10), so on a busy machine it uses the time the simulation leaves instead of
-preempting it; the socket's send buffer is raised (to 4 MB where the kernel allows) so
-that a writer starved for a moment does not stop the simulation.  The pipe's buffer
-bounds what is in flight, so memory stays flat if the disk is slow: the simulation waits
-instead.
+for the scheduler.  So the runner starts one writer process per run, in a fresh
+interpreter (``python -m ecosim._writer_main``: numpy and pyarrow, none of the
+simulation's memory; a forked writer shared ~150 MB with it), while the world is being
+built, and sends it each finished episode's numpy columns through a socket pair, out of
+band (pickle protocol 5: each column straight from its array into one ``sendmsg``, no
+pickled copy of an episode); the child receives a message into one buffer with two
+``recv`` calls, builds the Arrow table (no pandas) and writes it.  Once started, the
+child runs at a lower priority (niceness 10), so on a busy machine it uses the time the
+simulation leaves instead of preempting it; the socket's send buffer is raised (to 4 MB
+where the kernel allows) so that a writer starved for a moment does not stop the
+simulation.  The socket's buffer bounds what is in flight, so memory stays flat if the
+disk is slow: the simulation waits instead.
 
 Episode files are committed in groups (:class:`_EpisodeFiles`): each is written whole to
 a temporary file; up to :data:`GROUP_FILES` of them, or those written in the last
@@ -33,8 +36,9 @@ The trajectory (and ``events.parquet`` likewise) is one Parquet file built row g
 row group into a temporary file, closed, fsynced and renamed at the end, so memory does
 not grow with the length of the run and a reader never sees it half-written.  The child
 ignores SIGINT and SIGTERM (Ctrl-C, ``timeout`` and batch schedulers signal the whole
-process group): the runner decides when to stop and the child finishes the files it was
-given.  The child holds only its own end of the socket pair, so if the runner dies
+process group; it is started with both blocked, so none reaches it before): the runner
+decides when to stop and the child finishes the files it was given.  The child holds
+only its own end of the socket pair, so if the runner dies
 (SIGKILL) the child reads end of file, commits the episodes it holds, finishes and closes
 the trajectory, marks the manifest ``interrupted`` with the episode files that exist, and
 exits.  A failed write (a full disk) stops all later writes; the temporary file is
@@ -49,13 +53,16 @@ unsafe.
 from __future__ import annotations
 
 import errno
-import multiprocessing as mp
+import math
 import os
 import pickle
+import select
 import signal
 import socket
+import struct
+import subprocess
+import sys
 import time
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -77,7 +84,7 @@ from learning.records import (
 )
 
 __all__ = ["GROUP_FILES", "GROUP_SECONDS", "InlineWriter", "RunWriter", "WriterError",
-           "make_writer"]
+           "child_main", "make_writer", "start_writer"]
 
 #: Niceness of the writer process (it yields the CPU to the simulation on a busy machine;
 #: a full pipe makes the simulation wait, so the writer never falls behind for long).
@@ -106,41 +113,115 @@ class WriterError(EcosimError, RuntimeError):
     """The writer process failed or died; the files it finished stay valid."""
 
 
-def _context() -> mp.context.BaseContext:
-    # fork: no re-import of numpy/pyarrow in the child (spawn costs ~0.5 s of CPU)
-    return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+#: The signals a process group gets from Ctrl-C, ``timeout`` or a batch scheduler.
+_GROUP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: Folder holding the ``ecosim`` and ``learning`` packages, first on the child's path.
+_ROOT = str(Path(__file__).resolve().parents[1])
 
 
 # -- messages: how they travel to the writer --------------------------------------------------
-def _send_msg(conn: Connection, msg: tuple) -> None:
-    """Send ``msg`` with its arrays' memory out of band (pickle protocol 5): each column
-    goes straight from its array to the socket, with no pickled copy of an episode on
-    either side (tens of MB at 10,000 bots)."""
-    bufs: list[pickle.PickleBuffer] = []
-    head = pickle.dumps(msg, protocol=5, buffer_callback=bufs.append)
-    conn.send((head, len(bufs)))
-    for b in bufs:
-        conn.send_bytes(b.raw())
+class _Channel:
+    """Messages over a stream socket: a pickle (protocol 5) and its out-of-band buffers.
+
+    A message is a 16-byte prefix (number of buffers, bytes of the body) and a body: the
+    sizes, the pickle, then each buffer padded to 8 bytes (numpy and Arrow keep their
+    alignment).  The sender hands all parts to one ``sendmsg``, straight from the
+    arrays' memory; the receiver reads the body into one buffer that the arrays then
+    share.  Two reads per message, however many columns (one read per column and its
+    header before).
+    """
+
+    _PREFIX = struct.Struct("<QQ")
+    _PAD = bytes(8)
+    _IOV_MAX = 1024  # buffers per sendmsg (Linux's UIO_MAXIOV)
+
+    def __init__(self, sock: socket.socket) -> None:
+        self.sock = sock
+        self._poll = select.poll()
+        self._poll.register(sock.fileno(), select.POLLIN)
+
+    def send(self, msg: tuple) -> None:
+        """Send ``msg`` (blocks while the socket's buffer is full)."""
+        bufs: list[pickle.PickleBuffer] = []
+        head = pickle.dumps(msg, protocol=5, buffer_callback=bufs.append)
+        data = [memoryview(head), *(b.raw() for b in bufs)]
+        sizes = [d.nbytes for d in data]
+        parts: list[Any] = [struct.pack(f"<{len(sizes)}Q", *sizes)]
+        for d, n in zip(data, sizes):
+            parts.append(d)
+            if n % 8:
+                parts.append(self._PAD[:8 - n % 8])
+        body = sum(len(p) if isinstance(p, bytes) else p.nbytes for p in parts)
+        self._send_all([self._PREFIX.pack(len(bufs), body), *parts])
+
+    def _send_all(self, parts: list[Any]) -> None:
+        views = [memoryview(p) for p in parts]
+        while views:
+            sent = self.sock.sendmsg(views[:self._IOV_MAX])
+            while sent:  # a signal may cut a send short: go on from where it stopped
+                if sent >= views[0].nbytes:
+                    sent -= views.pop(0).nbytes
+                else:
+                    views[0], sent = views[0][sent:], 0
+            while views and not views[0].nbytes:
+                views.pop(0)
+
+    def recv(self) -> tuple:
+        """The next message; EOFError once the other end is closed."""
+        n, body = self._PREFIX.unpack(self._read(bytearray(self._PREFIX.size)))
+        data = self._read(bytearray(body))
+        view = memoryview(data)
+        sizes = struct.unpack_from(f"<{n + 1}Q", data)
+        pos, parts = 8 * (n + 1), []
+        for size in sizes:
+            parts.append(view[pos:pos + size])
+            pos += size + -size % 8
+        return pickle.loads(parts[0], buffers=parts[1:])  # noqa: S301 - our own child's
+
+    def _read(self, buf: bytearray) -> bytearray:
+        view = memoryview(buf)
+        while view.nbytes:
+            got = self.sock.recv_into(view, view.nbytes, socket.MSG_WAITALL)
+            if not got:
+                raise EOFError("the other end closed the socket")
+            view = view[got:]
+        return buf
+
+    def poll(self, timeout: float | None = 0.0) -> bool:
+        """Whether a message (or the end of the stream) is waiting, after up to ``timeout`` s."""
+        wait = None if timeout is None else math.ceil(max(timeout, 0.0) * 1000)
+        return bool(self._poll.poll(wait))
+
+    def close(self) -> None:
+        self.sock.close()
 
 
-def _recv_msg(conn: Connection) -> tuple:
-    """A message sent by :func:`_send_msg`."""
-    head, n = conn.recv()
-    return pickle.loads(head, buffers=[conn.recv_bytes() for _ in range(n)])  # noqa: S301
+def _start_process(sock: socket.socket) -> subprocess.Popen:
+    """The writer process, holding ``sock``; started with the group's signals blocked."""
+    fd = sock.fileno()
+    path = os.environ.get("PYTHONPATH")
+    env = {**os.environ, "PYTHONPATH": _ROOT + (os.pathsep + path if path else "")}
+    # malloc's pool, not mimalloc's: the writer's peak RSS at 10,000 bots 176 -> 135 MB
+    env.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
+    try:  # the child ignores them before unblocking; here they wait for the line below
+        return subprocess.Popen(  # noqa: S603 - this interpreter, our module, our descriptor
+            [sys.executable, "-m", "ecosim._writer_main", str(fd)],
+            pass_fds=(fd,), env=env, stdin=subprocess.DEVNULL)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 class RunWriter:
     """Writes a run's ethograms and trajectory from a child process.
 
-    Args:
-        run_dir: the run directory.
-        trajectory_name: file name of the trajectory table in ``run_dir``.
-        trajectory_metadata: JSON-able metadata stored in the trajectory file's schema.
+    The process starts at once (its imports take ~0.3 s of CPU, done while the world is
+    built); :meth:`open` names the run directory and the trajectory file, and
+    :meth:`discard` stops a writer that was never opened.
     """
 
-    def __init__(self, run_dir: Path, trajectory_name: str,
-                 trajectory_metadata: dict[str, Any] | None = None) -> None:
-        self.run_dir = Path(run_dir)
+    def __init__(self) -> None:
+        self.run_dir: Path | None = None
         self.busy_time = 0.0  # wall seconds the child spent writing (known after close)
         self.cpu_time = 0.0  # CPU seconds of the child, user + system (known after close)
         self.files = 0
@@ -148,14 +229,31 @@ class RunWriter:
         self._sent_traj = 0
         self._sent_events = 0
         self._error: str | None = None
-        self._conn, child = _context().Pipe()
-        _grow_send_buffer(self._conn)
-        self._proc = _context().Process(
-            target=_child_main, name="ecosim-writer", daemon=True,
-            args=(child, str(self.run_dir), trajectory_name, trajectory_metadata or {},
-                  self._conn, os.getpid()))
-        self._proc.start()
-        child.close()
+        here, there = socket.socketpair()
+        _grow_send_buffer(here)
+        self._conn = _Channel(here)
+        try:
+            self._proc = _start_process(there)
+        except BaseException:
+            here.close()
+            raise
+        finally:
+            there.close()  # only the child holds it now: our death is its end of file
+
+    def open(self, run_dir: Path, trajectory_name: str,
+             trajectory_metadata: dict[str, Any] | None = None) -> RunWriter:
+        """Start writing into ``run_dir``: ``trajectory_name`` there, with
+        ``trajectory_metadata`` (JSON-able) in its schema; returns the writer."""
+        self.run_dir = Path(run_dir)
+        self._send(("open", str(self.run_dir), trajectory_name, trajectory_metadata or {},
+                    os.getpid()))
+        return self
+
+    def discard(self) -> None:
+        """Stop a writer that was never opened (it has written nothing)."""
+        self._conn.close()
+        self._proc.kill()
+        self._proc.wait()
 
     # -- called by the runner ------------------------------------------------------------
     def ethogram(self, episode: int, table: pa.Table | Ethogram, metadata: dict[str, Any]) -> None:
@@ -185,15 +283,15 @@ class RunWriter:
     def close(self, *, timeout: float | None = None) -> None:
         """Let the writer finish everything sent, close the trajectory file, and stop it.
 
-        A KeyboardInterrupt while waiting terminates the writer (a file cut short is
-        only ever a temporary file) and is re-raised.
+        A KeyboardInterrupt while waiting kills the writer (a file cut short is only
+        ever a temporary file) and is re-raised.
 
         Raises:
             WriterError: a write failed or the writer died.
         """
         try:
             try:
-                _send_msg(self._conn, ("close",))
+                self._conn.send(("close",))
                 alive = True
             except OSError:
                 alive = False
@@ -202,13 +300,14 @@ class RunWriter:
                 self._hurry()
                 self._wait_done(timeout)
         except KeyboardInterrupt:
-            self._proc.terminate()
+            self._proc.kill()  # it ignores SIGTERM, like the group's other signals
             raise
         finally:
-            self._proc.join(timeout=10)
-            if self._proc.is_alive():
+            try:
+                self._proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
                 self._proc.kill()
-                self._proc.join()
+                self._proc.wait()
             self._conn.close()
         if self._error is not None:
             raise WriterError(self._error)
@@ -221,8 +320,6 @@ class RunWriter:
         end only once it has worked through what waits in the pipe.  Lowering a niceness
         needs the privilege to (root, or RLIMIT_NICE); without it the writer keeps 10.
         """
-        if self._proc.pid is None:
-            return
         try:
             os.setpriority(os.PRIO_PROCESS, self._proc.pid, os.getpriority(os.PRIO_PROCESS, 0))
         except (AttributeError, OSError):
@@ -246,8 +343,10 @@ class RunWriter:
                 return
 
     def _died(self) -> str:
-        self._proc.join(timeout=1.0)
-        code = self._proc.exitcode
+        try:
+            code = self._proc.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            code = None
         if code is not None and code < 0:
             how = f"killed by {signal.Signals(-code).name}"
         else:
@@ -265,24 +364,18 @@ class RunWriter:
         if self._error is not None:
             raise WriterError(f"writing the run's files failed: {self._error}")
         try:
-            _send_msg(self._conn, msg)
+            self._conn.send(msg)
         except OSError:
             self._error = self._died()
             raise WriterError(self._error) from None
 
 
-def _grow_send_buffer(conn: Connection, size: int = SEND_BUFFER) -> None:
+def _grow_send_buffer(sock: socket.socket, size: int = SEND_BUFFER) -> None:
     """Let more episodes wait in the socket (the writer may be starved for a moment)."""
-    try:
-        sock = socket.fromfd(conn.fileno(), socket.AF_UNIX, socket.SOCK_STREAM)
-    except OSError:
-        return
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, size)  # capped by the kernel
     except OSError:
         pass
-    finally:
-        sock.close()  # a duplicate of the descriptor; the connection keeps its own
 
 
 # -- the child process ----------------------------------------------------------------------
@@ -507,83 +600,118 @@ class _Sink:
 class InlineWriter:
     """The writer's work done in the calling process (same methods as :class:`RunWriter`)."""
 
-    def __init__(self, run_dir: Path, trajectory_name: str,
-                 trajectory_metadata: dict[str, Any] | None = None) -> None:
-        self._sink = _Sink(run_dir, trajectory_name, trajectory_metadata or {})
+    def __init__(self) -> None:
+        self._sink: _Sink | None = None
         self._sent_traj = 0
         self._sent_events = 0
         self.cpu_time = 0.0  # no separate process: its CPU is the run's own
 
+    def open(self, run_dir: Path, trajectory_name: str,
+             trajectory_metadata: dict[str, Any] | None = None) -> InlineWriter:
+        """Start writing into ``run_dir`` (see :meth:`RunWriter.open`)."""
+        self._sink = _Sink(run_dir, trajectory_name, trajectory_metadata or {})
+        return self
+
+    def discard(self) -> None:
+        """Nothing to stop (see :meth:`RunWriter.discard`)."""
+
+    @property
+    def sink(self) -> _Sink:
+        if self._sink is None:
+            raise RuntimeError("the writer writes once open() has named the run directory")
+        return self._sink
+
     @property
     def busy_time(self) -> float:
-        return self._sink.busy
+        return self.sink.busy
 
     @property
     def files(self) -> int:
-        return self._sink.files
+        return self.sink.files
 
     @property
     def trajectory_rows(self) -> int:
-        return self._sink.traj.rows
+        return self.sink.traj.rows
 
     def ethogram(self, episode: int, table: pa.Table | Ethogram, metadata: dict[str, Any]) -> None:
         """Write one episode's ethogram now (committed with its group)."""
         payload = table.columns if isinstance(table, Ethogram) else table
-        self._guard(self._sink.ethogram, episode, payload, metadata)
+        self._guard(self.sink.ethogram, episode, payload, metadata)
 
     def trajectory(self, table: pa.Table, *, force: bool = False) -> None:
         """Append a chunk of trajectory rows (see :meth:`RunWriter.trajectory`)."""
         if table.num_rows or (force and self._sent_traj == 0):
-            self._guard(self._sink.trajectory, table)
+            self._guard(self.sink.trajectory, table)
             self._sent_traj += table.num_rows
 
     def events(self, table: pa.Table, *, force: bool = False) -> None:
         """Append a chunk of event rows (see :meth:`RunWriter.events`)."""
         if table.num_rows or (force and self._sent_events == 0):
-            self._guard(self._sink.events, table)
+            self._guard(self.sink.events, table)
             self._sent_events += table.num_rows + 1
 
     def close(self, *, timeout: float | None = None) -> None:
         """Commit the episode files, close the trajectory and events files."""
         try:
-            self._sink.finish()
+            self.sink.finish()
         except Exception as exc:  # noqa: BLE001
-            self._sink.abort()
+            self.sink.abort()
             raise WriterError(f"closing the trajectory failed: "
-                              f"{describe_error(exc, self._sink.root)}") from exc
+                              f"{describe_error(exc, self.sink.root)}") from exc
 
     def _guard(self, write: Any, *args: Any) -> None:
         try:
             write(*args)
         except Exception as exc:  # noqa: BLE001 - the runner fails the run with this message
-            self._sink.abort()
+            self.sink.abort()
             raise WriterError(f"writing the run's files failed: "
-                              f"{describe_error(exc, self._sink.root)}") from exc
+                              f"{describe_error(exc, self.sink.root)}") from exc
+
+
+def start_writer(kind: str) -> RunWriter | InlineWriter:
+    """``"process"`` (a writer process, for a single run; it starts now) or ``"inline"``
+    (for sweeps); to be opened on the run directory."""
+    if kind == "process":
+        return RunWriter()
+    if kind == "inline":
+        return InlineWriter()
+    raise ValueError(f"writer must be 'process' or 'inline' (got {kind!r})")
 
 
 def make_writer(kind: str, run_dir: Path, trajectory_name: str,
                 trajectory_metadata: dict[str, Any] | None = None) -> RunWriter | InlineWriter:
-    """``"process"`` (a writer process, for a single run) or ``"inline"`` (for sweeps)."""
-    if kind == "process":
-        return RunWriter(run_dir, trajectory_name, trajectory_metadata)
-    if kind == "inline":
-        return InlineWriter(run_dir, trajectory_name, trajectory_metadata)
-    raise ValueError(f"writer must be 'process' or 'inline' (got {kind!r})")
+    """A writer of ``kind`` (see :func:`start_writer`) opened on ``run_dir``."""
+    return start_writer(kind).open(run_dir, trajectory_name, trajectory_metadata)
 
 
 # -- the writer process's loop ------------------------------------------------------------------
-def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[str, Any],
-                parent_end: Connection | None = None, parent_pid: int | None = None) -> None:
-    _become_writer(parent_end)
-    sink = _Sink(run_dir, traj_name, traj_meta)
+def child_main(fd: int) -> None:
+    """The writer process (``ecosim._writer_main``): ``fd`` is its end of the socket pair.
+
+    It waits for the runner's "open" (the runner closes the socket instead if the run
+    never starts: then it exits, having written nothing), then writes what it is sent.
+    """
+    conn = _Channel(socket.socket(fileno=fd))
+    try:  # background work from now on: never preempt the simulation on busy cores
+        os.nice(NICENESS)
+    except (AttributeError, OSError):
+        pass
+    try:
+        _, run_dir, traj_name, traj_meta, parent_pid = conn.recv()
+    except (EOFError, OSError):
+        return
+    _write_loop(conn, _Sink(run_dir, traj_name, traj_meta), parent_pid)
+
+
+def _write_loop(conn: _Channel, sink: _Sink, parent_pid: int) -> None:
     failed = False
     while True:
         if not failed:
             failed = not _commit_while_idle(conn, sink)
         try:
-            msg = _recv_msg(conn)
+            msg = conn.recv()
         except (EOFError, OSError):  # the runner died: leave what is finished readable
-            _runner_died(sink, failed, run_dir, parent_pid)
+            _runner_died(sink, failed, parent_pid)
             return
         if msg[0] == "close":
             _reply_done(conn, sink, failed)
@@ -598,19 +726,7 @@ def _child_main(conn: Connection, run_dir: str, traj_name: str, traj_meta: dict[
                 return
 
 
-def _become_writer(parent_end: Connection | None) -> None:
-    """Hold no end of the runner's, ignore the group's signals, yield the CPU."""
-    if parent_end is not None:
-        parent_end.close()  # only the runner holds it now: its death is our end of file
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)  # the runner decides when to stop
-    try:  # background work: never preempt the simulation when the cores are busy
-        os.nice(NICENESS)
-    except (AttributeError, OSError):
-        pass
-
-
-def _commit_while_idle(conn: Connection, sink: _Sink) -> bool:
+def _commit_while_idle(conn: _Channel, sink: _Sink) -> bool:
     """Wait for the next message, committing the waiting episode files when they are due.
 
     Returns False if a commit failed (reported to the runner).
@@ -639,7 +755,7 @@ def _handle(sink: _Sink, msg: tuple) -> None:
         sink.trajectory(msg[1])
 
 
-def _report(conn: Connection, sink: _Sink, exc: BaseException) -> bool:
+def _report(conn: _Channel, sink: _Sink, exc: BaseException) -> bool:
     """Keep the whole files, tell the runner what failed; False if the runner is gone."""
     sink.abort()
     try:
@@ -649,7 +765,7 @@ def _report(conn: Connection, sink: _Sink, exc: BaseException) -> bool:
     return True
 
 
-def _runner_died(sink: _Sink, failed: bool, run_dir: str, parent_pid: int | None) -> None:
+def _runner_died(sink: _Sink, failed: bool, parent_pid: int) -> None:
     """Finish every file that can be finished, and close the manifest ``interrupted``."""
     if not failed:
         try:
@@ -658,11 +774,11 @@ def _runner_died(sink: _Sink, failed: bool, run_dir: str, parent_pid: int | None
             sink.abort()
     else:
         sink.abort()
-    abandon_manifest(Path(run_dir), f"the runner (pid {parent_pid}) died before closing "
+    abandon_manifest(sink.root, f"the runner (pid {parent_pid}) died before closing "
                      f"the run; the writer finished the episode files it was sent")
 
 
-def _reply_done(conn: Connection, sink: _Sink, failed: bool) -> None:
+def _reply_done(conn: _Channel, sink: _Sink, failed: bool) -> None:
     """Finish the files (unless a write failed) and tell the runner what was written."""
     if not failed:
         try:

@@ -31,10 +31,12 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas only when asked for: the run's writer process imports this
+    import pandas as pd  # module and writes Arrow tables, so it never loads pandas (~40 MB)
 
 __all__ = ["CORE_COLUMNS", "Ethogram", "EthogramRecorder"]
 
@@ -77,6 +79,8 @@ class Ethogram:
 
     def to_pandas(self) -> pd.DataFrame:
         """The ethogram as a DataFrame with a default RangeIndex (rows x0, x1, ...)."""
+        import pandas as pd
+
         return pd.DataFrame(self.columns)
 
     def to_arrow(self):  # -> pyarrow.Table; imported lazily, see learning/records.py

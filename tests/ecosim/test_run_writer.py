@@ -19,7 +19,7 @@ import pytest
 from procs import wait_for
 
 from ecosim import run_writer
-from ecosim.run_writer import GROUP_FILES, _recv_msg, _send_msg, make_writer
+from ecosim.run_writer import GROUP_FILES, _Channel, make_writer
 from learning.ethogram import Ethogram
 from learning.records import episodes_on_disk, ethogram_path, write_ethogram
 
@@ -128,24 +128,35 @@ def test_a_full_group_is_committed_without_waiting(tmp_path: Path, monkeypatch) 
 
 
 def test_messages_to_the_writer_come_back_equal() -> None:
-    """Columns sent out of band, labels and Arrow tables: equal, dtype for dtype."""
-    from multiprocessing import Pipe
+    """Columns sent out of band, labels and Arrow tables: equal, dtype for dtype, and each
+    column aligned in the receiver's buffer, whatever the sizes before it."""
+    import socket
 
     cols = {"i8": np.arange(5, dtype=np.int8), "i64": np.arange(5) * 10**12,
             "f": np.array([0.5, np.nan, -1.0, np.inf, 2.0]), "b": np.arange(5) % 2 == 0,
             "strided": np.arange(10.0)[::2],
             "agent": np.array(["a", "b", "c", "d", "e"], dtype=object)}
     table = pa.table({"x": [1, 2]})
-    here, there = Pipe()
-    with here, there:
-        _send_msg(here, ("ethogram", 3, cols, {"seed": 1}))
-        _send_msg(here, ("trajectory", table))
-        kind, episode, got, meta = _recv_msg(there)
+    a, b = socket.socketpair()
+    here, there = _Channel(a), _Channel(b)
+    try:
+        here.send(("ethogram", 3, cols, {"seed": 1}))
+        here.send(("trajectory", table))
+        assert there.poll(5.0)
+        kind, episode, got, meta = there.recv()
         assert (kind, episode, meta) == ("ethogram", 3, {"seed": 1})
         for name, want in cols.items():
             assert got[name].dtype == want.dtype
             np.testing.assert_array_equal(got[name], want)
-        assert _recv_msg(there)[1].equals(table)
+            assert got[name].ctypes.data % got[name].dtype.alignment == 0
+        assert there.recv()[1].equals(table)
+        assert not there.poll()
+        here.close()
+        with pytest.raises(EOFError):
+            there.recv()
+    finally:
+        here.close()
+        there.close()
 
 
 def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
