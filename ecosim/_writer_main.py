@@ -13,6 +13,7 @@ makes one).  ``FD`` is the writer's end of the runner's socket pair.
 from __future__ import annotations
 
 import importlib.util
+import os
 import signal
 import sys
 
@@ -51,6 +52,11 @@ def main() -> None:
     from ecosim.run_writer import child_main
 
     child_main(int(sys.argv[1]))
+    # every file is closed and the runner told: skip the interpreter's tear-down (~0.1 s
+    # of freeing modules and Arrow's pools), which the runner would wait for
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":

@@ -63,6 +63,7 @@ import struct
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -465,28 +466,30 @@ class _EpisodeFiles:
             return None
         return max(0.0, GROUP_SECONDS - (time.monotonic() - self._since))
 
-    def commit(self) -> None:
+    def commit(self, others: list[tuple[int, Path, Path]] | None = None) -> None:
         """Make the waiting files durable: fsync each, rename it, fsync the folder once.
 
-        A file whose fsync fails is removed with every file after it (never renamed);
-        the ones before it are committed; the error is raised.
+        ``others`` (the trajectory and events files at the end) are committed with them,
+        after them.  A file whose fsync fails is removed with every file after it (never
+        renamed); the ones before it are committed; the error is raised.
         """
         pending, self.pending = self.pending, []
-        synced = 0
-        try:
-            for fd, _, _ in pending:
-                os.fsync(fd)
-                synced += 1
-        finally:
-            for k, (fd, tmp, path) in enumerate(pending):
-                os.close(fd)
-                if k < synced:
-                    os.replace(tmp, path)
+        files = pending + (others or [])
+        synced, error = _fsync_all([fd for fd, _, _ in files])
+        folders: set[Path] = set()
+        for k, (fd, tmp, path) in enumerate(files):
+            os.close(fd)
+            if k < synced:
+                os.replace(tmp, path)
+                folders.add(path.parent)
+                if k < len(pending):
                     self.files += 1
-                else:
-                    tmp.unlink(missing_ok=True)
-            if synced:
-                fsync_dir(self.dir)
+            else:
+                tmp.unlink(missing_ok=True)
+        for folder in sorted(folders):
+            fsync_dir(folder)
+        if error is not None:
+            raise error
 
     def abort(self) -> None:
         """Commit what is whole, never raising (after a failed write elsewhere)."""
@@ -511,9 +514,11 @@ class _Trajectory:
         self.writer.write_table(table.replace_schema_metadata(self.writer.schema.metadata))
         self.rows += table.num_rows
 
-    def finish(self) -> None:
+    def close(self) -> tuple[int, Path, Path] | None:
+        """Close the file (not yet durable): its descriptor, temporary and final paths
+        for :meth:`_EpisodeFiles.commit`; None if nothing was written."""
         if self.writer is None:
-            return
+            return None
         writer, self.writer = self.writer, None
         try:
             writer.close()
@@ -521,10 +526,7 @@ class _Trajectory:
             writer.is_open = False  # its __del__ would retry the close and print the error
             self.tmp.unlink(missing_ok=True)
             raise
-        with open(self.tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(self.tmp, self.path)
-        fsync_dir(self.path.parent)
+        return os.open(self.tmp, os.O_RDWR), self.tmp, self.path
 
     def abort(self) -> None:
         """Drop the file in progress after a failed write (never leaves a half file)."""
@@ -536,6 +538,28 @@ class _Trajectory:
                 pass
             writer.is_open = False
         self.tmp.unlink(missing_ok=True)
+
+
+def _fsync_all(fds: list[int]) -> tuple[int, BaseException | None]:
+    """Sync the descriptors all at once: how many succeeded before the first failure
+    (in their order), and that failure.
+
+    Concurrent fsyncs share the file system's journal commits: 16 new files took 55-70
+    ms one after the other and 8-20 ms together here (ext4, loaded disk).
+    """
+    if len(fds) < 2:
+        for k, fd in enumerate(fds):
+            try:
+                os.fsync(fd)
+            except OSError as exc:
+                return k, exc
+        return len(fds), None
+    with ThreadPoolExecutor(max_workers=len(fds)) as pool:
+        done = [pool.submit(os.fsync, fd) for fd in fds]
+    for k, future in enumerate(done):
+        if (exc := future.exception()) is not None:
+            return k, exc
+    return len(fds), None
 
 
 def describe_error(exc: BaseException, where: Path | str) -> str:
@@ -584,10 +608,11 @@ class _Sink:
         self.busy += time.perf_counter() - t0
 
     def finish(self) -> None:
+        """Close the trajectory and events files and commit them with the last episodes,
+        all fsynced at once (the run waits for this)."""
         t0 = time.perf_counter()
-        self.episodes.commit()
-        self.traj.finish()
-        self.events_file.finish()
+        ends = [f for f in (self.traj.close(), self.events_file.close()) if f is not None]
+        self.episodes.commit(ends)
         self.busy += time.perf_counter() - t0
 
     def abort(self) -> None:

@@ -150,13 +150,22 @@ def test_exception_marks_the_manifest_failed_and_keeps_finished_episodes(tmp_pat
 
 
 def test_world_refusing_the_scenario_writes_nothing(tmp_path: Path) -> None:
-    """If the simulation cannot be built no run directory is created."""
+    """If the simulation cannot be built no run directory is created, and the writer
+    process, started while the world was being built, is gone."""
+    import os
+
+    from procs import children
+
+    started = []
+
     def refuse(_s):
+        started.extend(children(os.getpid()))
         raise ValueError("no")
 
     with pytest.raises(ValueError):
         Run(Scenario(), out=tmp_path / "runs", simulation_factory=refuse).execute()
     assert not (tmp_path / "runs").exists()
+    assert started and not set(started) & set(children(os.getpid()))
 
 
 def test_reruns_never_clobber(tmp_path: Path) -> None:

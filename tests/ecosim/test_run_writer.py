@@ -195,19 +195,17 @@ def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
 
 def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
         tmp_path: Path, monkeypatch) -> None:
-    """A full disk seen at the group's second fsync: the first file is committed, the rest
-    removed (never renamed unsynced), and the run is told why."""
+    """A full disk seen at the fsync of the group's second file (the group's files are
+    fsynced together): the first file is committed, the rest removed (never renamed
+    unsynced), and the run is told why."""
     import errno
     import os
 
     real_fsync = os.fsync
-    seen = []
 
     def fsync(fd: int) -> None:
-        if os.readlink(f"/proc/self/fd/{fd}").endswith(".tmp"):
-            seen.append(fd)
-            if len(seen) == 2:
-                raise OSError(errno.ENOSPC, "No space left on device")
+        if "/.episode-000001.parquet." in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", fsync)
@@ -243,3 +241,30 @@ def test_the_writer_yields_while_the_simulation_runs_and_not_once_it_is_over(
         assert os.getpriority(os.PRIO_PROCESS, pid) == mine
     finally:
         writer.close()
+
+
+def test_the_writer_process_holds_none_of_the_simulation(tmp_path: Path) -> None:
+    """A fresh interpreter, not a fork: no pandas, scipy or simpy mapped into it (numpy and
+    pyarrow only), and the group's SIGINT and SIGTERM ignored (the runner handles them)."""
+    import os
+
+    run = tmp_path / "run-h"
+    run.mkdir()
+    writer = make_writer("process", run, "trajectories.parquet", META)
+    try:
+        writer.ethogram(0, _episode(0, 10), META)  # pyarrow has built arrays by now
+        wait_for(lambda: list(run.rglob("*.parquet*")), 30, "the first file")
+        pid = writer._proc.pid
+        maps = Path(f"/proc/{pid}/maps").read_text()
+        assert "pyarrow" in maps and "numpy" in maps
+        for lib in ("/pandas/", "/scipy/", "/simpy/", "/cv2/"):
+            assert lib not in maps, lib
+        status = dict(line.split(":\t", 1) for line in
+                      Path(f"/proc/{pid}/status").read_text().splitlines() if ":\t" in line)
+        ignored = int(status["SigIgn"], 16)
+        assert ignored >> 1 & 1 and ignored >> 14 & 1  # bits of SIGINT (2), SIGTERM (15)
+        assert os.getpid() != pid
+    finally:
+        writer.close()
+    assert writer._proc.returncode == 0 and writer.files == 1
+
