@@ -18,7 +18,7 @@ import signal
 import sys
 
 
-def _ignore_group_signals() -> None:
+def ignore_group_signals() -> None:
     """SIGINT and SIGTERM are the runner's to handle (Ctrl-C, ``timeout`` and batch
     schedulers signal the whole process group): the runner started us with both blocked,
     so none can arrive before they are ignored here."""
@@ -46,7 +46,7 @@ class _NoPandas:
 
 
 def main() -> None:
-    _ignore_group_signals()
+    ignore_group_signals()
     _learning_without_its_init()
     sys.meta_path.insert(0, _NoPandas())
     from ecosim.run_writer import child_main

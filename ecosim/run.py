@@ -203,8 +203,10 @@ class Run:
         argv: the command line, for the manifest.
         overrides: the ``--set`` items already applied to ``scenario`` (for the manifest,
             beside the resolved scenario).
-        writer: "process" (files written by a writer process; the default) or "inline"
-            (in this process; sweeps use it, see :mod:`ecosim.run_writer`).
+        writer: "process" (files written by a writer process; the default), "spawn" or
+            "fork" (that process as a fresh interpreter or a fork, instead of by the
+            world's size) or "inline" (in this process; sweeps use it); see
+            :mod:`ecosim.run_writer`.
     """
 
     def __init__(
@@ -343,7 +345,8 @@ class Run:
             return self._execute(on_progress)
 
     def _execute(self, on_progress: Callable[[float], None] | None) -> RunResult:
-        writer = start_writer(self.writer_kind)  # its start-up overlaps the world's
+        # started before the world is built, so that a writer process's start-up overlaps it
+        writer = start_writer(self.writer_kind, self.scenario.bots.count)
         try:
             sim = self.factory(self.scenario)
             if self._stop_requested:

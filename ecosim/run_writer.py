@@ -53,6 +53,7 @@ unsafe.
 from __future__ import annotations
 
 import errno
+import gc
 import math
 import os
 import pickle
@@ -63,6 +64,7 @@ import struct
 import subprocess
 import sys
 import time
+import traceback
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -99,6 +101,13 @@ GROUP_FILES = 16
 #: Seconds an episode file waits for its group at most (it is committed sooner when the
 #: writer is idle that long): the files on disk lag the simulation by about this much.
 GROUP_SECONDS = 1.0
+#: Bots from which a run's writer is a fresh interpreter rather than a fork.  A forked
+#: writer's RSS counts every page it shares with the simulation (~150 MB of modules
+#: and the world: peak RSS of both at 10,000 bots 467-483 MB forked, ~390 fresh), and
+#: the simulation copies each shared page it writes; a fresh one needs ~0.3 s of CPU
+#: to import numpy and pyarrow, which a world this big takes longer than to simulate
+#: (a smaller one may be done before: a 10 s storm.yaml run would wait ~1 s for it).
+SPAWN_BOTS = 2000
 #: Parquet options of the episode files (plain Parquet for pandas, pyarrow, duckdb and
 #: polars; the tables read back are the same).  Dictionary pages for the run columns
 #: only, and min/max statistics only for the columns a query selects files by: on
@@ -213,15 +222,76 @@ def _start_process(sock: socket.socket) -> subprocess.Popen:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
+class _Forked:
+    """A forked writer process, waited for like a :class:`subprocess.Popen`."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if end is not None and time.monotonic() > end:
+                raise subprocess.TimeoutExpired(f"writer {self.pid}", timeout or 0.0)
+            time.sleep(0.005)
+        return self.returncode  # type: ignore[return-value]  # set by poll
+
+    def kill(self) -> None:
+        if self.returncode is None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _fork_process(sock: socket.socket, ours: socket.socket) -> _Forked:
+    """The writer process as a fork of this one (no start-up: the modules are loaded)."""
+    from ecosim._writer_main import ignore_group_signals
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
+    try:
+        pid = os.fork()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        raise
+    if pid == 0:  # the writer: never returns into the runner's code
+        code = 1
+        try:
+            gc.freeze()  # the runner's objects stay out of its collections (and uncopied)
+            ours.close()  # only the runner holds it: its death is our end of file
+            ignore_group_signals()
+            child_main(sock.detach())
+            code = 0
+        except BaseException:  # noqa: BLE001 - shown, then the writer's exit status says so
+            traceback.print_exc()
+        finally:
+            os._exit(code)
+    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    return _Forked(pid)
+
+
 class RunWriter:
     """Writes a run's ethograms and trajectory from a child process.
 
-    The process starts at once (its imports take ~0.3 s of CPU, done while the world is
-    built); :meth:`open` names the run directory and the trajectory file, and
-    :meth:`discard` stops a writer that was never opened.
+    The process starts at once; :meth:`open` names the run directory and the trajectory
+    file, and :meth:`discard` stops a writer that was never opened.
+
+    Args:
+        fork: fork this process (the writer is ready at once) rather than start a fresh
+            interpreter (its imports take ~0.3 s of CPU, done while the world is built
+            and simulated, but it holds none of the simulation's memory: see
+            :data:`SPAWN_BOTS`).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, fork: bool = False) -> None:
         self.run_dir: Path | None = None
         self.busy_time = 0.0  # wall seconds the child spent writing (known after close)
         self.cpu_time = 0.0  # CPU seconds of the child, user + system (known after close)
@@ -234,7 +304,7 @@ class RunWriter:
         _grow_send_buffer(here)
         self._conn = _Channel(here)
         try:
-            self._proc = _start_process(there)
+            self._proc = _fork_process(there, here) if fork else _start_process(there)
         except BaseException:
             here.close()
             raise
@@ -693,14 +763,18 @@ class InlineWriter:
                               f"{describe_error(exc, self.sink.root)}") from exc
 
 
-def start_writer(kind: str) -> RunWriter | InlineWriter:
-    """``"process"`` (a writer process, for a single run; it starts now) or ``"inline"``
-    (for sweeps); to be opened on the run directory."""
+def start_writer(kind: str, bots: int | None = None) -> RunWriter | InlineWriter:
+    """A writer to be opened on the run directory: ``"process"`` (a writer process for a
+    single run, started now: a fresh interpreter for a world of :data:`SPAWN_BOTS` bots
+    or more, else a fork), ``"spawn"`` or ``"fork"`` (that process, either way), or
+    ``"inline"`` (in this process, for sweeps)."""
     if kind == "process":
-        return RunWriter()
+        kind = "spawn" if bots is None or bots >= SPAWN_BOTS else "fork"
+    if kind in ("spawn", "fork"):
+        return RunWriter(fork=kind == "fork")
     if kind == "inline":
         return InlineWriter()
-    raise ValueError(f"writer must be 'process' or 'inline' (got {kind!r})")
+    raise ValueError(f"writer must be 'process', 'spawn', 'fork' or 'inline' (got {kind!r})")
 
 
 def make_writer(kind: str, run_dir: Path, trajectory_name: str,

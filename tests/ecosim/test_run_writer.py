@@ -47,7 +47,7 @@ def _assert_same_file(got: Path, want: Path) -> None:
     pd.testing.assert_frame_equal(a.to_pandas(), b.to_pandas(), check_exact=True)
 
 
-@pytest.mark.parametrize("kind", ["process", "inline"])
+@pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
 def test_episode_files_equal_the_records_reference(kind: str, tmp_path: Path) -> None:
     """Longer and shorter episodes, string labels, an empty table, a new run value: every
     file equals write_ethogram's, row for row and key for key of its metadata."""
@@ -250,7 +250,7 @@ def test_the_writer_process_holds_none_of_the_simulation(tmp_path: Path) -> None
 
     run = tmp_path / "run-h"
     run.mkdir()
-    writer = make_writer("process", run, "trajectories.parquet", META)
+    writer = make_writer("spawn", run, "trajectories.parquet", META)
     try:
         writer.ethogram(0, _episode(0, 10), META)  # pyarrow has built arrays by now
         wait_for(lambda: list(run.rglob("*.parquet*")), 30, "the first file")
