@@ -15,8 +15,6 @@ from typing import Annotated
 
 import typer
 
-from ecosim.replay import ReplayError, load, write_html, write_summary, write_video
-
 __all__ = ["register", "replay"]
 
 DEFAULT_PAGE = "replay.html"
@@ -40,6 +38,14 @@ def replay(
         help="Also draw the run's summary picture to this PNG file.")] = None,
 ) -> None:
     """Replay a run: video and/or an HTML page drawn from its trajectory and events."""
+    from ecosim.replay import (  # OpenCV and the drawing code only for this command
+        ReplayError,
+        load,
+        write_html,
+        write_summary,
+        write_video,
+    )
+
     for name, value in (("--speed", speed), ("--fps", fps)):
         if not value > 0 or value == float("inf"):
             raise ReplayError(f"{name} must be a positive number (got {value:g})")

@@ -7,7 +7,7 @@ import queue
 import signal
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -17,8 +17,10 @@ from ecosim.errors import ScenarioError
 from ecosim.scenario import read_text
 from ecosim.scenario.overrides import load_with_overrides
 from learning.records import new_run_dir
-from vision.config import TrackerScenario, with_options
-from vision.process import TrackerProcess, check_start, spawn_tracker
+
+if TYPE_CHECKING:  # the tracker's modules (OpenCV, pyserial) load only for this command
+    from vision.config import TrackerScenario
+    from vision.process import TrackerProcess
 
 __all__ = ["register", "track"]
 
@@ -116,6 +118,9 @@ def track(
     sets: SetOption = None,
 ) -> None:
     """Track the metronome (or any moving target) with a camera on a servo, learning as it goes."""
+    from vision.config import with_options
+    from vision.process import check_start, spawn_tracker
+
     usercode.add_search_paths(file)
     sc = _load(file, sets)
     cfg = with_options(sc.vision, camera=camera, servo=servo, method=method, duration=duration)
@@ -139,6 +144,8 @@ def track(
 
 def _load(file: Path, sets: list[str] | None) -> TrackerScenario:
     """The scenario with its ``--set`` overrides; its problems printed, exit status 2."""
+    from vision.config import TrackerScenario
+
     try:
         return load_with_overrides(file, TrackerScenario, sets or ())
     except ScenarioError as exc:
