@@ -69,6 +69,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -329,7 +330,7 @@ class RunWriter:
     # -- called by the runner ------------------------------------------------------------
     def ethogram(self, episode: int, table: pa.Table | Ethogram, metadata: dict[str, Any]) -> None:
         """Send one episode's ethogram (its numpy columns, or an Arrow table) to the writer."""
-        payload = table.columns if isinstance(table, Ethogram) else table
+        payload = _columns_out(table.columns) if isinstance(table, Ethogram) else table
         self._send(("ethogram", episode, payload, metadata))
 
     def trajectory(self, table: pa.Table, *, force: bool = False) -> None:
@@ -439,6 +440,21 @@ class RunWriter:
         except OSError:
             self._error = self._died()
             raise WriterError(self._error) from None
+
+
+def _columns_out(columns: dict[str, np.ndarray]) -> dict[str, Any]:
+    """An episode's columns for the pipe: each numeric one as (dtype, its memory), which
+    pickles in ~2 us where numpy's own reduction of an array takes ~15 us (15 columns,
+    100 episodes a run); others (labels) as they are."""
+    return {k: (v.dtype.str, pickle.PickleBuffer(v))
+            if v.dtype.kind in "biuf" and v.flags.c_contiguous else v
+            for k, v in columns.items()}
+
+
+def _columns_in(columns: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The columns :func:`_columns_out` sent, as numpy arrays over the received memory."""
+    return {k: np.frombuffer(v[1], v[0]) if isinstance(v, tuple) else v
+            for k, v in columns.items()}
 
 
 def _grow_send_buffer(sock: socket.socket, size: int = SEND_BUFFER) -> None:
@@ -847,6 +863,8 @@ def _commit_while_idle(conn: _Channel, sink: _Sink) -> bool:
 def _handle(sink: _Sink, msg: tuple) -> None:
     if msg[0] == "ethogram":
         _, episode, payload, metadata = msg
+        if isinstance(payload, dict):
+            payload = _columns_in(payload)
         sink.ethogram(episode, payload, metadata)
     elif msg[0] == "events":
         sink.events(msg[1])

@@ -28,7 +28,8 @@ META = {"scenario": "storm", "seed": 7, "method": "irc", "params": {"beta": 0.1}
 
 
 def _episode(k: int, rows: int, *, labels: bool = False) -> Ethogram:
-    """An ethogram with every column kind a run writes (NaN q, int8 d, float charge)."""
+    """An ethogram with every column kind a run writes (NaN q, int8 d, float charge), and
+    booleans and unsigned integers."""
     rng = np.random.default_rng(k)
     agent = (np.array([f"bot-{i % 3}" for i in range(rows)], dtype=object) if labels
              else rng.integers(0, 40, rows))
@@ -37,6 +38,7 @@ def _episode(k: int, rows: int, *, labels: bool = False) -> Ethogram:
         "s": rng.integers(0, 18, rows), "a": rng.integers(0, 8, rows),
         "q": np.where(rng.random(rows) < 0.5, np.nan, rng.random(rows)),
         "d": rng.integers(0, 2, rows).astype(np.int8), "charge": rng.random(rows),
+        "alive": rng.random(rows) < 0.9, "step": np.arange(rows, dtype=np.uint16),
     })
 
 
