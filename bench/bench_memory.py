@@ -15,8 +15,10 @@ world still is at the end (ethogram rows per episode, bots alive).
 
 ``--bots N`` tiles the scenario to N bots as ``bench/bench_ecosim.py`` does (issue 15: peak
 of a 10,000-bot run <= 400 MB in all).  The peak of the simulation and its writer process
-together is sampled every 0.1 s, both as RSS (each process counts the pages they share
-after the fork) and as PSS (shared pages split between them, so counted once).
+together is sampled every 0.1 s, both as RSS (each process counts the pages they share:
+libraries, and after a fork the runner's memory; from 2,000 bots the writer is a fresh
+interpreter, ``ecosim.run_writer.SPAWN_BOTS``) and as PSS (shared pages split between
+them, so counted once), with each process's own peak.
 
     python bench/bench_memory.py [--duration 3600] [--tracemalloc] [--bots N]
                                  [--scenario scenarios/storm.yaml]
@@ -90,6 +92,7 @@ def main() -> None:
           f"{sc.duration:g} sim s; load average "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; start RSS {rss_mb():.1f} MB")
     peak = {"Pss": 0.0, "Rss": 0.0}
+    own = {"simulation": 0.0, "writer": 0.0}  # each process's peak RSS
     done = threading.Event()
 
     def sample_both() -> None:  # this process + its children (the writer), every 0.1 s
@@ -97,6 +100,8 @@ def main() -> None:
             pids = [os.getpid(), *_children(os.getpid())]
             for field in peak:
                 peak[field] = max(peak[field], sum(_smaps(p, field) for p in pids) / 1024)
+            own["simulation"] = max(own["simulation"], _smaps(pids[0], "Rss") / 1024)
+            own["writer"] = max([own["writer"], *(_smaps(p, "Rss") / 1024 for p in pids[1:])])
 
     sampler = threading.Thread(target=sample_both, daemon=True)
     sampler.start()
@@ -111,7 +116,8 @@ def main() -> None:
     print(f"run {result.status}: {n} episodes over {result.sim_time:.0f} sim s in {wall:.0f} s "
           f"wall ({result.speed:.1f} sim s/wall s); load average {os.getloadavg()[0]:.2f}")
     print(f"peak of simulation + writer together: PSS {peak['Pss']:.0f} MB (shared pages once), "
-          f"RSS {peak['Rss']:.0f} MB (shared pages in each)")
+          f"RSS {peak['Rss']:.0f} MB (shared pages in each); each one's peak RSS: simulation "
+          f"{own['simulation']:.0f} MB, writer {own['writer']:.0f} MB; target <= 400 MB")
     if n < 10:
         print("too few episodes to fit a slope")
         return

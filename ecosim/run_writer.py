@@ -4,13 +4,14 @@ Writing a Parquet file and fsyncing it costs about a millisecond on an idle disk
 more on a busy one, which is several per cent of an episode's wall time when the world
 runs at 100+ simulated seconds per wall second.  A writer *thread* would still take the
 GIL from the simulation at every hand-over, and on a loaded machine each hand-over waits
-for the scheduler.  So the runner starts one writer process per run, in a fresh
-interpreter (``python -m ecosim._writer_main``: numpy and pyarrow, none of the
-simulation's memory; a forked writer shared ~150 MB with it), while the world is being
-built, and sends it each finished episode's numpy columns through a socket pair, out of
-band (pickle protocol 5: each column straight from its array into one ``sendmsg``, no
-pickled copy of an episode); the child receives a message into one buffer with two
-``recv`` calls, builds the Arrow table (no pandas) and writes it.  Once started, the
+for the scheduler.  So the runner starts one writer process per run before it builds
+the world: a fresh interpreter (``python -m ecosim._writer_main``: numpy and pyarrow,
+none of the simulation's memory) for a world of :data:`SPAWN_BOTS` bots or more, a fork
+for a smaller one (ready at once; few pages to share).  It sends the writer each
+finished episode's numpy columns through a socket pair, out of band (pickle protocol 5:
+each column straight from its array into one ``sendmsg``, no pickled copy of an
+episode); the child receives a message into one buffer with two ``recv`` calls, builds
+the Arrow table (no pandas) and writes it.  Once started, the
 child runs at a lower priority (niceness 10), so on a busy machine it uses the time the
 simulation leaves instead of preempting it; the socket's send buffer is raised (to 4 MB
 where the kernel allows) so that a writer starved for a moment does not stop the
