@@ -41,7 +41,9 @@ from scipy.spatial import cKDTree
 from ecosim.scenario.schema import Scenario
 from ecosim.world import tables as T
 from ecosim.world.adversaries import Adversaries
-from ecosim.world.bots import GROUND, IDLE, MOVE, RAPID, RECHARGE, SHUTDOWN, WIRE, Bots
+from ecosim.world.bots import (
+    GROUND, IDLE, MOVE, RAPID, RECHARGE, SHUTDOWN, TOWER, WIRE, Bots,
+)
 from ecosim.world.climbs import Climbs
 from ecosim.world.geometry import Geometry, Towers
 from ecosim.world.hazards import EmfFaults, LightningStrikes
@@ -59,16 +61,32 @@ _ACTIVITY[T.SEARCH_RAPID] = RAPID
 _ACTIVITY[T.RECHARGE] = RECHARGE
 _ACTIVITY[T.SHUT_DOWN] = SHUTDOWN
 # lookup tables instead of np.isin on a handful of codes (a tick makes many such tests)
-_IS_SEARCH = np.zeros(13, bool)
-_IS_SEARCH[list(T.SEARCHES)] = True
-_IS_MOVING = _IS_SEARCH.copy()
-_IS_MOVING[[T.UNDESIRABLE, T.FLEE]] = True
 IS_DANGER = np.zeros(len(T.PC), bool)
 IS_DANGER[list(T.DANGER_PCS)] = True
 _AVOIDED = np.zeros((13, len(T.PC)), bool)  # [action, pc]: the action avoids the danger
 for _a, _pcs in T.AVOIDS.items():
     if _a != T.REPORT_EMF:
         _AVOIDED[_a, list(_pcs)] = True
+
+# A swarm's part in the effects of its action (Table 5), by [mounted, action]; the three
+# ground crawls are consecutive codes.  A member crawls only on its swarm's support.
+_NONE, _G_SEARCH, _G_FLEE, _G_WANDER, _W_SEARCH = 0, 1, 2, 3, 4
+_HIDE, _SHELTER, _INSPECT, _REPORT, _MOUNT, _DISMOUNT = 5, 6, 7, 8, 9, 10
+_N_ROLES = 11
+_ROLE = np.zeros((2, 13), np.int8)
+_ROLE[0, list(T.SEARCHES)] = _G_SEARCH
+_ROLE[0, T.FLEE] = _G_FLEE
+_ROLE[0, T.UNDESIRABLE] = _G_WANDER
+_ROLE[1, list(T.SEARCHES)] = _W_SEARCH
+_ROLE[0, T.HIDE] = _HIDE
+_ROLE[1, T.SHELTER] = _SHELTER
+_ROLE[1, T.INSPECT] = _INSPECT
+_ROLE[:, T.REPORT_EMF] = _REPORT
+_ROLE[0, T.MOUNT] = _MOUNT
+_ROLE[1, T.DISMOUNT] = _DISMOUNT
+_MEMBER_ROLE = np.repeat(np.arange(_N_ROLES, dtype=np.int8)[:, None], 3, axis=1)  # [role, support]
+_MEMBER_ROLE[_G_SEARCH : _G_WANDER + 1, [TOWER, WIRE]] = _NONE
+_MEMBER_ROLE[_W_SEARCH, [GROUND, TOWER]] = _NONE
 
 
 class Perception:
@@ -126,6 +144,10 @@ class DecisionStep:
         self.cfg = scenario.bots
         self.detect_range = scenario.world.tower_detect_range
         self.dt = dt
+        # crawl per step by action: Search rapid is rapid_speed_factor faster
+        factor = np.where(np.arange(13) == T.SEARCH_RAPID, self.cfg.rapid_speed_factor, 1.0)
+        self._ground_dist = self.cfg.speed.ground * dt * factor
+        self._wire_step = self.cfg.speed.wire * dt * factor
 
     def perceive(self, swarms: list[Swarm], t: float) -> Perception:
         """Table 4 for every swarm in ``swarms`` at time ``t``."""
@@ -179,21 +201,21 @@ class DecisionStep:
         """Carry out the chosen actions; return which ones were effective (Table 6)."""
         w, dt = self.parts, self.dt
         b, g = w.bots, w.geometry
-        k = len(acts)
-        effective = np.zeros(k, bool)
-        member_acts = acts[p.seg]  # each member's swarm's action
-        b.activity[p.mem] = _ACTIVITY[member_acts]
+        # one grouping of the swarms and of their members by their part in the effects
+        # (instead of a mask and its indices per effect)
+        role = _ROLE[p.mounted.view(np.uint8), acts]
+        sw = _Groups(role)
+        mem = _Groups(_MEMBER_ROLE[role[p.seg], b.support[p.mem]])
+        b.activity[p.mem] = _ACTIVITY[acts][p.seg]
         # avoid-hazard actions are effective in the danger they avoid
-        effective |= _AVOIDED[acts, p.pc]
+        effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
-        hide = np.flatnonzero((member_acts == T.HIDE) & ~p.mounted[p.seg])
-        b.hidden_until[p.mem[hide]] = t + dt
-        shelter = np.flatnonzero((member_acts == T.SHELTER) & p.mounted[p.seg])
-        b.shelter_until[p.mem[shelter]] = t + dt
+        b.hidden_until[p.mem[mem[_HIDE]]] = t + dt
+        b.shelter_until[p.mem[mem[_SHELTER]]] = t + dt
         needs = w.towers.needs(t) if g.n_towers else np.zeros(0, bool)
         # inspect: on the wire at a tower needing it (first swarm to a tower counts)
-        on_tower = p.mounted & (p.tower_d <= self.detect_range)
-        insp = np.flatnonzero((acts == T.INSPECT) & on_tower)
+        insp = sw[_INSPECT]
+        insp = insp[p.tower_d[insp] <= self.detect_range]
         if len(insp):
             j = p.tower_j[insp]
             ok = needs[j]
@@ -205,38 +227,41 @@ class DecisionStep:
                                 swarm=np.array([p.swarms[i].id for i in insp.tolist()]))
             effective[insp] = True
         # report EMF
-        rep = np.flatnonzero((acts == T.REPORT_EMF) & (p.emf >= 0))
+        rep = sw[_REPORT]
+        rep = rep[p.emf[rep] >= 0]
         if len(rep):
             w.emf.report(p.emf[rep], by=np.array([p.swarms[i].id for i in rep.tolist()]))
             effective[rep] = True
-        self._move(p, acts, needs)
+        due = np.flatnonzero(needs)
+        self._ground(p, acts, sw, mem, due)
+        self._wire(p, acts, sw[_W_SEARCH], mem[_W_SEARCH], needs, due)
         # mount / dismount start a climb; the swarm is busy until it ends.  A mount
         # succeeds when the climb can start: a tower detected and no high winds (nobody
         # climbs a tower in a gale; the winds would knock the bots off the wire at the top)
-        mount = (acts == T.MOUNT) & ~p.mounted & (p.tower_d <= self.detect_range) & ~p.winds
-        effective |= mount
-        for i in np.flatnonzero(mount).tolist():
+        mount = sw[_MOUNT]
+        mount = mount[(p.tower_d[mount] <= self.detect_range) & ~p.winds[mount]]
+        effective[mount] = True
+        for i in mount.tolist():
             w.climbs.climb(p.swarms[i], int(p.tower_j[i]))
-        for i in np.flatnonzero((acts == T.DISMOUNT) & p.mounted).tolist():
+        for i in sw[_DISMOUNT].tolist():
             w.climbs.descend(p.swarms[i])
         return effective
 
-    def _move(self, p: Perception, acts: np.ndarray, needs: np.ndarray) -> None:
-        w, dt = self.parts, self.dt
+    def _ground(self, p: Perception, acts: np.ndarray, sw: _Groups, mem: _Groups,
+                due: np.ndarray) -> None:
+        """Search, flee and wander on the ground: turn, then crawl the members on it."""
+        w = self.parts
         b, g = w.bots, w.geometry
-        sp = self.cfg.speed
-        k = len(acts)
-        rapid = np.where(acts == T.SEARCH_RAPID, self.cfg.rapid_speed_factor, 1.0)
-        search = _IS_SEARCH[acts]
+        # the swarms that crawl, in order (each draws its turn in that order)
+        wander = np.sort(sw.union(_G_SEARCH, _G_WANDER))
+        if not len(wander):
+            return
         lead = p.leaders
-        # -- on the ground --------------------------------------------------------------
-        ground = ~p.mounted
-        ux = np.cos(b.heading[lead])
-        uy = np.sin(b.heading[lead])
-        dist = np.full(k, sp.ground * dt) * rapid
-        ground_search = np.flatnonzero(ground & search)
-        if len(ground_search) and needs.any():
-            due = np.flatnonzero(needs)
+        heading = b.heading[lead]
+        ux, uy = np.cos(heading), np.sin(heading)
+        dist = self._ground_dist[acts]
+        ground_search = sw[_G_SEARCH]
+        if len(ground_search) and len(due):
             cx, cy = p.cx[ground_search], p.cy[ground_search]
             d, nearest = cKDTree(np.column_stack([g.tx[due], g.ty[due]])).query(
                 np.column_stack([cx, cy])
@@ -246,37 +271,56 @@ class DecisionStep:
             ux[ground_search[far]] = dx[far] / d[far]
             uy[ground_search[far]] = dy[far] / d[far]
             dist[ground_search] = np.minimum(dist[ground_search], d)
-        fleeing = np.flatnonzero(ground & (acts == T.FLEE) & (p.adv_j >= 0))
+        fleeing = sw[_G_FLEE]
+        fleeing = fleeing[p.adv_j[fleeing] >= 0]
         if len(fleeing):
             ax, ay = w.adversaries.x[p.adv_j[fleeing]], w.adversaries.y[p.adv_j[fleeing]]
             vx, vy = p.cx[fleeing] - ax, p.cy[fleeing] - ay
             d = np.maximum(np.hypot(vx, vy), 1e-9)
             ux[fleeing], uy[fleeing] = vx / d, vy / d
-        moving = ground & _IS_MOVING[acts]
-        wander = np.flatnonzero(moving)
-        if len(wander):
-            b.heading[lead[wander]] += b.rng.normal(0.0, 0.5, len(wander))
-        ground_movers = np.flatnonzero(moving[p.seg] & (b.support[p.mem] == GROUND))
-        if len(ground_movers):
-            swarm_of = p.seg[ground_movers]
-            b.move_ground(p.mem[ground_movers], ux[swarm_of], uy[swarm_of], dist[swarm_of])
-        # -- on a wire ------------------------------------------------------------------
-        wire_search = np.flatnonzero(p.mounted & search)
-        if len(wire_search):
-            line, arc = b.line[lead[wire_search]], b.arc[lead[wire_search]]
-            sign = np.where(np.cos(b.heading[lead[wire_search]]) >= 0, 1.0, -1.0)
-            step = sp.wire * dt * rapid[wire_search]
-            if needs.any():
-                diff = g.nearest_due_on_line(line, arc, needs)
-                has = np.isfinite(diff)
-                sign = np.where(has, np.sign(diff), sign)
-                step = np.where(has, np.minimum(step, np.abs(diff)), step)
-            end = ((arc + sign * step) <= 0) | ((arc + sign * step) >= g.line_len[line])
-            b.heading[lead[wire_search[end]]] += np.pi  # turn back at a line's end
-            delta = np.zeros(k)
-            delta[wire_search] = sign * step
-            in_wire_search = np.zeros(k, bool)
-            in_wire_search[wire_search] = True
-            wire_movers = np.flatnonzero(in_wire_search[p.seg] & (b.support[p.mem] == WIRE))
-            if len(wire_movers):
-                b.move_wire(p.mem[wire_movers], delta[p.seg[wire_movers]])
+        b.heading[lead[wander]] += b.rng.normal(0.0, 0.5, len(wander))
+        movers = mem.union(_G_SEARCH, _G_WANDER)  # members on the ground (in any order)
+        if len(movers):
+            swarm_of = p.seg[movers]
+            b.move_ground(p.mem[movers], ux[swarm_of], uy[swarm_of], dist[swarm_of])
+
+    def _wire(self, p: Perception, acts: np.ndarray, wire_search: np.ndarray,
+              movers: np.ndarray, needs: np.ndarray, due: np.ndarray) -> None:
+        """Search along the wire: toward the nearest due tower on the line, else ahead."""
+        if not len(wire_search):
+            return
+        b, g = self.parts.bots, self.parts.geometry
+        lead = p.leaders[wire_search]
+        line, arc = b.line[lead], b.arc[lead]
+        sign = np.where(np.cos(b.heading[lead]) >= 0, 1.0, -1.0)
+        step = self._wire_step[acts[wire_search]]
+        if len(due):
+            diff = g.nearest_due_on_line(line, arc, needs)
+            has = np.isfinite(diff)
+            sign = np.where(has, np.sign(diff), sign)
+            step = np.where(has, np.minimum(step, np.abs(diff)), step)
+        delta = sign * step
+        to = arc + delta
+        end = (to <= 0) | (to >= g.line_len[line])
+        b.heading[lead[end]] += np.pi  # turn back at a line's end
+        if len(movers):
+            per_swarm = np.zeros(len(acts))
+            per_swarm[wire_search] = delta
+            b.move_wire(p.mem[movers], per_swarm[p.seg[movers]])
+
+
+class _Groups:
+    """Indices ``0..n-1`` grouped by a small code: ``groups[c]`` lists those of code ``c``
+    in increasing order; ``groups.union(c0, c1)`` those of codes ``c0..c1`` (by code)."""
+
+    __slots__ = ("bounds", "order")
+
+    def __init__(self, codes: np.ndarray) -> None:
+        self.order = np.argsort(codes, kind="stable")
+        self.bounds = [0, *np.bincount(codes, minlength=_N_ROLES).cumsum().tolist()]
+
+    def __getitem__(self, c: int) -> np.ndarray:
+        return self.order[self.bounds[c] : self.bounds[c + 1]]
+
+    def union(self, c0: int, c1: int) -> np.ndarray:
+        return self.order[self.bounds[c0] : self.bounds[c1 + 1]]
