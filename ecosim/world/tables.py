@@ -188,8 +188,12 @@ AVOIDS: dict[int, tuple[int, ...]] = {
 }
 #: Search and search rapid are both "search" for Table 6.
 SEARCHES = (SEARCH, SEARCH_RAPID)
-_IS_AVOID = np.zeros(len(ACTIONS), bool)
-_IS_AVOID[list(AVOIDS)] = True
+# Table 6 below the low-charge condition, as a lookup [action, effective]: search, then
+# inspect, mount and avoid when effective, else nothing
+_REWARD = np.full((len(ACTIONS), 2), R_ELSE)
+_REWARD[list(AVOIDS), 1] = R_AVOID
+_REWARD[[INSPECT, MOUNT], 1] = R_INSPECT, R_MOUNT
+_REWARD[list(SEARCHES)] = R_SEARCH
 
 # Lookup: [low, mounted, danger(0 none, 1 lightning, 2 winds, 3 adversary), plenty, tower]
 _LUT = np.full((2, 2, 4, 2, 2), -1, dtype=np.int64)
@@ -278,23 +282,8 @@ def rewards(low: np.ndarray, action: np.ndarray, effective: np.ndarray) -> np.nd
             mounted, or avoided the hazard of the swarm's danger state).  Ignored for
             search and the "everything else" actions.
     """
-    a = np.asarray(action)
-    eff = np.asarray(effective, bool)
-    search = (a == SEARCH) | (a == SEARCH_RAPID)
-    inspect = (a == INSPECT) & eff
-    mount = (a == MOUNT) & eff
-    avoid = _IS_AVOID[a] & eff
-    return np.where(
-        np.asarray(low, bool),
-        R_LOW,
-        np.where(
-            search,
-            R_SEARCH,
-            np.where(
-                inspect, R_INSPECT, np.where(mount, R_MOUNT, np.where(avoid, R_AVOID, R_ELSE))
-            ),
-        ),
-    )
+    eff = np.asarray(effective, bool).astype(np.intp)
+    return np.where(np.asarray(low, bool), R_LOW, _REWARD[np.asarray(action), eff])
 
 
 def reward(*, low: bool, action: int, effective: bool) -> float:

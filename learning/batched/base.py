@@ -90,7 +90,7 @@ class SlotUniforms:
 
     __slots__ = ("block", "buf", "gens", "pos")
 
-    def __init__(self, block: int = 32) -> None:
+    def __init__(self, block: int = 128) -> None:
         self.block = block
         self.gens: list[np.random.Generator | None] = []
         self.buf = np.zeros((0, block))
@@ -201,6 +201,12 @@ def _int64_label(x: Any) -> int | None:
     return int(x) if _is_int(x) and -(1 << 63) <= x < 1 << 63 else None
 
 
+def _per_step(v: Any, n: int, dtype: Any = None) -> np.ndarray:
+    """``v`` as an array of ``n`` values (a scalar repeated; an array of n as it is)."""
+    a = np.asarray(v, dtype)
+    return a if a.shape == (n,) else np.broadcast_to(a, (n,))
+
+
 def _missing(dtype: np.dtype) -> Any:
     return None if dtype.kind == "O" else (np.nan if dtype.kind == "f" else 0)
 
@@ -291,6 +297,7 @@ class Population:
         for i, s in enumerate(self.states):
             self.act_idx[i, : len(self.action_sets[s])] = [aidx[a] for a in self.action_sets[s]]
         self.valid = self.act_idx >= 0
+        self.valid_t = np.ascontiguousarray(self.valid.T)  # [k, s]: a row per position
         self.state_labels = _label_array(self.states)
         self.action_labels = _label_array(actions)
         self.act_labels = self.action_labels[np.maximum(self.act_idx, 0)]
@@ -298,8 +305,8 @@ class Population:
         ints = [s for s in self.states if _is_int(s)]
         self._lut = None
         if len(ints) == S and min(ints) >= 0 and max(ints) < 1 << 16:
-            self._lut = np.full(max(ints) + 2, S, np.int64)
-            self._lut[np.asarray(ints)] = np.arange(S)
+            self._lut = np.full(max(ints) + 3, S, np.int64)  # label + 1 -> index
+            self._lut[np.asarray(ints) + 1] = np.arange(S)
 
     # -- slots ---------------------------------------------------------------------------
     def _shape(self, spec: tuple) -> tuple[int, ...]:
@@ -406,9 +413,8 @@ class Population:
         """State indices of state labels (states outside the action sets -> ``S``)."""
         if self._lut is not None:
             arr = np.asarray(states)
-            if arr.dtype.kind in "iu":
-                ok = (arr >= 0) & (arr < len(self._lut) - 1)
-                return np.where(ok, self._lut[np.where(ok, arr, len(self._lut) - 1)], self.S)
+            if arr.dtype.kind in "iu":  # _lut[0] and _lut[-1]: below and above the labels
+                return np.take(self._lut, arr + 1, mode="clip")
         return np.fromiter((self._sidx.get(s, self.S) for s in states), np.int64)
 
     def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -457,27 +463,23 @@ class Population:
         private: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         n = len(slots)
-        if t is None:
-            tt = self.count[slots].astype(float)
-        else:
-            tt = np.broadcast_to(np.asarray(t, float), (n,))
+        tt = self.count[slots].astype(float) if t is None else _per_step(t, n, float)
         self.count[slots] += 1
         cols = {
             "slot": slots,
             "t": tt,
             "s": s,
-            "pc": (np.full(n, -1, np.int64) if pc is None
-                   else np.broadcast_to(np.asarray(pc, np.int64), (n,))),
+            "pc": np.full(n, -1, np.int64) if pc is None else _per_step(pc, n, np.int64),
             "k": k,
             "vals": vals,
             "r": r,
-            "r_ref": np.broadcast_to(np.asarray(r_ref, float), (n,)),
+            "r_ref": _per_step(r_ref, n, float),
         }
         if extra:
             for name, v in extra.items():
                 if name not in self._steps.extra_names:
                     self._steps.extra_names.append(name)
-                v = np.broadcast_to(np.asarray(v), (n,))
+                v = _per_step(v, n)
                 cols["x:" + name] = v if v.dtype.kind in "iufb" else v.astype(object)
         if private:
             cols.update(private)

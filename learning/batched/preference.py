@@ -17,22 +17,26 @@ from learning.policies import sample_softmax
 __all__ = ["ACPopulation", "ACRCPopulation", "IRCPopulation", "RCRCPopulation"]
 
 
-def softmax_draw(prefs: np.ndarray, valid: np.ndarray, n: np.ndarray, u: np.ndarray):
+def softmax_draw(prefs: np.ndarray, valid_t: np.ndarray, n: np.ndarray, u: np.ndarray):
     """Index drawn from the Eq. 24 softmax of each row of ``prefs`` (``sample_softmax``).
 
-    Positions outside A(s) (``~valid``) weigh 0; the cumulative sum runs left to right as
-    the reference loop does; a uniform above the total (rounding) takes the last action.
-    The result is the reference's index exactly (near-boundary rows are redone with it).
+    Positions outside A(s) (``~valid_t``, one column per row of ``prefs``) weigh 0; the
+    cumulative sum runs left to right as the reference loop does; a uniform above the total
+    (rounding) takes the last action.  The result is the reference's index exactly
+    (near-boundary rows are redone with it).  The work is laid out one row per action
+    position: every step is then one operation over all the swarms (reducing each short
+    row of ``prefs`` on its own costs far more).
     """
-    x = np.where(valid, prefs, -np.inf)
-    m = x.max(axis=1, keepdims=True)
-    e = np.exp(x - m)  # Eq. 24, shifted by max p
-    c = np.cumsum(e, axis=1)
-    target = u * c[:, -1]
-    i = np.minimum((c <= target[:, None]).sum(axis=1), n - 1)
+    x = np.where(valid_t, prefs.T, -np.inf)
+    c = np.exp(x - x.max(axis=0))  # Eq. 24, shifted by max p
+    for j in range(1, len(c)):  # the cumulative sum, left to right
+        c[j] += c[j - 1]
+    total = c[-1]
+    target = u * total
+    i = np.minimum((c <= target).sum(axis=0), n - 1)
     # numpy's exp may differ from math.exp in the last bit: where the draw lies that close
     # to a boundary, redo the row exactly as the reference does (math.exp, same loop)
-    near = (np.abs(c - target[:, None]) <= 1e-12 * c[:, -1:]).any(axis=1)
+    near = (np.abs(c - target) <= 1e-12 * total).any(axis=0)
     for j in np.flatnonzero(near).tolist():
         i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
     return i
@@ -47,7 +51,7 @@ class _Preference(Population):
         slots = np.asarray(slots, np.int64)
         s = np.asarray(s, np.int64)
         prefs = self.know["p"][slots, s]
-        k = softmax_draw(prefs, self.valid[s], self.n_act[s], self.uniforms.draw(slots))
+        k = softmax_draw(prefs, self.valid_t[:, s], self.n_act[s], self.uniforms.draw(slots))
         self.last_s[slots] = s
         self.last_k[slots] = k
         self.last_vals[slots] = prefs
