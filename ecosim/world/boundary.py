@@ -223,15 +223,33 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
 
 class InFlight:
     """The decision step in flight of every swarm, as arrays indexed by swarm id
-    (``has[sid]``: swarm ``sid`` has a step awaiting its next state)."""
+    (``has[sid]``: swarm ``sid`` has a step awaiting its next state).
 
-    _FIELDS = (("s", np.int64), ("a", np.int64), ("r", float), ("pc", np.int64),
-               ("t", float), ("leader", np.int64), ("size", np.int64), ("charge", float))
+    The integer fields are the rows of one array and the float fields those of another,
+    so that a tick opens (closes) all its steps with one scatter (gather) of each."""
+
+    _INTS = ("s", "a", "pc", "leader", "size")
+    _FLOATS = ("r", "t", "charge")
+    s: np.ndarray
+    a: np.ndarray
+    pc: np.ndarray
+    leader: np.ndarray
+    size: np.ndarray
+    r: np.ndarray
+    t: np.ndarray
+    charge: np.ndarray
 
     def __init__(self) -> None:
         self.has = np.zeros(0, bool)
-        for name, dt in self._FIELDS:
-            setattr(self, name, np.zeros(0, dt))
+        self._ints = np.zeros((len(self._INTS), 0), np.int64)
+        self._floats = np.zeros((len(self._FLOATS), 0))
+        self._rows()
+
+    def _rows(self) -> None:
+        """``self.s``, ``self.r``, ...: views of the rows."""
+        for names, rows in ((self._INTS, self._ints), (self._FLOATS, self._floats)):
+            for name, row in zip(names, rows, strict=True):
+                setattr(self, name, row)
 
     def fit(self, n: int) -> None:
         """Room for swarm ids below ``n``."""
@@ -240,15 +258,16 @@ class InFlight:
         cap = max(n, 2 * len(self.has), 64)
         grow = cap - len(self.has)
         self.has = np.concatenate([self.has, np.zeros(grow, bool)])
-        for name, dt in self._FIELDS:
-            setattr(self, name, np.concatenate([getattr(self, name), np.zeros(grow, dt)]))
+        self._ints = np.concatenate([self._ints, np.zeros((len(self._INTS), grow), np.int64)], 1)
+        self._floats = np.concatenate([self._floats, np.zeros((len(self._FLOATS), grow))], 1)
+        self._rows()
 
     def open(self, ids, s, a, pc, t, leader, size, charge) -> None:
         """Steps start for swarms ``ids`` (reward 0 until the energy is spent)."""
         self.fit(int(ids.max()) + 1)
         self.has[ids] = True
-        self.s[ids], self.a[ids], self.r[ids], self.pc[ids] = s, a, 0.0, pc
-        self.t[ids], self.leader[ids], self.size[ids], self.charge[ids] = t, leader, size, charge
+        self._ints[:, ids] = (s, a, pc, leader, size)
+        self.r[ids], self.t[ids], self.charge[ids] = 0.0, t, charge
 
     def step(self, sid: int) -> Step | None:
         """Swarm ``sid``'s step in flight as a :class:`Step` (a copy), or None."""
@@ -262,6 +281,7 @@ class InFlight:
     def close(self, ids: np.ndarray, s_next: np.ndarray) -> Transitions:
         """The steps of ``ids`` end in ``s_next``: one Transitions event."""
         self.has[ids] = False
-        return Transitions(ids.copy(), self.s[ids], self.a[ids], self.r[ids],
-                           np.asarray(s_next, np.int64).copy(), self.pc[ids], self.t[ids],
-                           self.leader[ids], self.size[ids], self.charge[ids])
+        s, a, pc, leader, size = self._ints[:, ids]
+        r, t, charge = self._floats[:, ids]
+        return Transitions(ids.copy(), s, a, r, np.asarray(s_next, np.int64).copy(), pc, t,
+                           leader, size, charge)

@@ -73,6 +73,7 @@ for _a, _pcs in T.AVOIDS.items():
 _NONE, _G_SEARCH, _G_FLEE, _G_WANDER, _W_SEARCH = 0, 1, 2, 3, 4
 _HIDE, _SHELTER, _INSPECT, _REPORT, _MOUNT, _DISMOUNT = 5, 6, 7, 8, 9, 10
 _N_ROLES = 11
+_ALL_PAIRS = 20_000  # swarms x due towers up to which comparing all pairs beats a k-d tree
 _ROLE = np.zeros((2, 13), np.int8)
 _ROLE[0, list(T.SEARCHES)] = _G_SEARCH
 _ROLE[0, T.FLEE] = _G_FLEE
@@ -263,9 +264,7 @@ class DecisionStep:
         ground_search = sw[_G_SEARCH]
         if len(ground_search) and len(due):
             cx, cy = p.cx[ground_search], p.cy[ground_search]
-            d, nearest = cKDTree(np.column_stack([g.tx[due], g.ty[due]])).query(
-                np.column_stack([cx, cy])
-            )
+            d, nearest = _nearest(g.tx[due], g.ty[due], cx, cy)
             dx, dy = g.tx[due[nearest]] - cx, g.ty[due[nearest]] - cy
             far = d > 1e-6
             ux[ground_search[far]] = dx[far] / d[far]
@@ -307,6 +306,21 @@ class DecisionStep:
             per_swarm = np.zeros(len(acts))
             per_swarm[wire_search] = delta
             b.move_wire(p.mem[movers], per_swarm[p.seg[movers]])
+
+
+def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
+    """Distance to, and index of, the nearest of the points (tx, ty) from each (x, y): a
+    k-d tree query's answer.  Few pairs are compared all at once (cheaper than building a
+    tree), with the tree's sum of squares; a tie leaves the choice to the tree."""
+    if len(x) * len(tx) <= _ALL_PAIRS:
+        dx = tx - x[:, None]
+        dy = ty - y[:, None]
+        d2 = dx * dx + dy * dy
+        j = d2.argmin(axis=1)
+        best = d2[np.arange(len(x)), j]
+        if ((d2 == best[:, None]).sum(axis=1) == 1).all():
+            return np.sqrt(best), j
+    return cKDTree(np.column_stack([tx, ty])).query(np.column_stack([x, y]))
 
 
 class _Groups:
