@@ -74,6 +74,7 @@ _NONE, _G_SEARCH, _G_FLEE, _G_WANDER, _W_SEARCH = 0, 1, 2, 3, 4
 _HIDE, _SHELTER, _INSPECT, _REPORT, _MOUNT, _DISMOUNT = 5, 6, 7, 8, 9, 10
 _N_ROLES = 11
 _ALL_PAIRS = 20_000  # swarms x due towers up to which comparing all pairs beats a k-d tree
+_SORT_MAX = 2048  # codes up to which one sort beats a scan per group
 _ROLE = np.zeros((2, 13), np.int8)
 _ROLE[0, list(T.SEARCHES)] = _G_SEARCH
 _ROLE[0, T.FLEE] = _G_FLEE
@@ -205,8 +206,8 @@ class DecisionStep:
         # one grouping of the swarms and of their members by their part in the effects
         # (instead of a mask and its indices per effect)
         role = _ROLE[p.mounted.view(np.uint8), acts]
-        sw = _Groups(role)
-        mem = _Groups(_MEMBER_ROLE[role[p.seg], b.support[p.mem]])
+        sw = _Groups(role, _N_ROLES)
+        mem = _Groups(_MEMBER_ROLE[role[p.seg], b.support[p.mem]], _N_ROLES)
         b.activity[p.mem] = _ACTIVITY[acts][p.seg]
         # avoid-hazard actions are effective in the danger they avoid
         effective = _AVOIDED[acts, p.pc]
@@ -325,16 +326,26 @@ def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
 
 class _Groups:
     """Indices ``0..n-1`` grouped by a small code: ``groups[c]`` lists those of code ``c``
-    in increasing order; ``groups.union(c0, c1)`` those of codes ``c0..c1`` (by code)."""
+    in increasing order; ``groups.union(c0, c1)`` those of codes ``c0..c1`` (in any order).
 
-    __slots__ = ("bounds", "order")
+    A short array is sorted once by code (numpy's radix sort); a long one is scanned once
+    per group asked for (sorting it costs more)."""
 
-    def __init__(self, codes: np.ndarray) -> None:
-        self.order = np.argsort(codes, kind="stable")
-        self.bounds = [0, *np.bincount(codes, minlength=_N_ROLES).cumsum().tolist()]
+    __slots__ = ("bounds", "codes", "order")
+
+    def __init__(self, codes: np.ndarray, n_codes: int) -> None:
+        self.codes = codes
+        self.order = None
+        if len(codes) <= _SORT_MAX:
+            self.order = np.argsort(codes, kind="stable")
+            self.bounds = [0, *np.bincount(codes, minlength=n_codes).cumsum().tolist()]
 
     def __getitem__(self, c: int) -> np.ndarray:
+        if self.order is None:
+            return np.flatnonzero(self.codes == c)
         return self.order[self.bounds[c] : self.bounds[c + 1]]
 
     def union(self, c0: int, c1: int) -> np.ndarray:
+        if self.order is None:
+            return np.flatnonzero((self.codes >= c0) & (self.codes <= c1))
         return self.order[self.bounds[c0] : self.bounds[c1 + 1]]

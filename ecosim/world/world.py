@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from itertools import filterfalse
 from operator import attrgetter
 from typing import Any
 
@@ -58,7 +59,7 @@ from learning import seeding
 
 __all__ = ["COMPONENTS", "World"]
 
-_ID = attrgetter("id")
+_ID, _BUSY = attrgetter("id"), attrgetter("busy")
 
 #: Components with their own random stream, in spawn order (spawn key = (index,)).
 COMPONENTS = (
@@ -283,7 +284,7 @@ class World:
             self.climbs.lift(t)
             self.registry.update(t)
             self.lone.step(t)
-            deciding = [sw for sw in self.registry.swarms.values() if not sw.busy]
+            deciding = list(filterfalse(_BUSY, self.registry.swarms.values()))
             if deciding:
                 self._begin(deciding, t)
                 yield self._resume
@@ -338,10 +339,8 @@ class World:
 
     def _count(self, ids: np.ndarray) -> None:
         """The steps in flight of swarms ``ids`` are observed: count them (in order)."""
-        acc = self._ep_reward
-        for r in self.inflight.r[ids].tolist():
-            acc += r
-        self._ep_reward = acc
+        if len(ids):  # added one by one, in order (a cumulative sum is sequential)
+            self._ep_reward = float(np.cumsum(np.append(self._ep_reward, self.inflight.r[ids]))[-1])
         self._ep_steps += len(ids)
 
     def _close(self, ids: np.ndarray, s_next: np.ndarray) -> None:

@@ -147,7 +147,7 @@ class _Steps:
         if not k:
             return
         n = self.n
-        if n + k > self.cap or any(c not in self.cols for c in cols):
+        if n + k > self.cap or not self.cols.keys() >= cols.keys():
             self._grow(n + k, cols)
         for name, v in cols.items():
             self.cols[name][n : n + k] = v
