@@ -212,12 +212,13 @@ class DecisionStep:
         # avoid-hazard actions are effective in the danger they avoid
         effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
-        b.hidden_until[p.mem[mem[_HIDE]]] = t + dt
-        b.shelter_until[p.mem[mem[_SHELTER]]] = t + dt
+        for until, role_ in ((b.hidden_until, _HIDE), (b.shelter_until, _SHELTER)):
+            if len(members := mem[role_]):
+                until[p.mem[members]] = t + dt
         needs = w.towers.needs(t) if g.n_towers else np.zeros(0, bool)
         # inspect: on the wire at a tower needing it (first swarm to a tower counts)
-        insp = sw[_INSPECT]
-        insp = insp[p.tower_d[insp] <= self.detect_range]
+        if len(insp := sw[_INSPECT]):
+            insp = insp[p.tower_d[insp] <= self.detect_range]
         if len(insp):
             j = p.tower_j[insp]
             ok = needs[j]
@@ -229,8 +230,8 @@ class DecisionStep:
                                 swarm=np.array([p.swarms[i].id for i in insp.tolist()]))
             effective[insp] = True
         # report EMF
-        rep = sw[_REPORT]
-        rep = rep[p.emf[rep] >= 0]
+        if len(rep := sw[_REPORT]):
+            rep = rep[p.emf[rep] >= 0]
         if len(rep):
             w.emf.report(p.emf[rep], by=np.array([p.swarms[i].id for i in rep.tolist()]))
             effective[rep] = True
@@ -240,9 +241,9 @@ class DecisionStep:
         # mount / dismount start a climb; the swarm is busy until it ends.  A mount
         # succeeds when the climb can start: a tower detected and no high winds (nobody
         # climbs a tower in a gale; the winds would knock the bots off the wire at the top)
-        mount = sw[_MOUNT]
-        mount = mount[(p.tower_d[mount] <= self.detect_range) & ~p.winds[mount]]
-        effective[mount] = True
+        if len(mount := sw[_MOUNT]):
+            mount = mount[(p.tower_d[mount] <= self.detect_range) & ~p.winds[mount]]
+            effective[mount] = True
         for i in mount.tolist():
             w.climbs.climb(p.swarms[i], int(p.tower_j[i]))
         for i in sw[_DISMOUNT].tolist():
@@ -253,7 +254,7 @@ class DecisionStep:
                 due: np.ndarray) -> None:
         """Search, flee and wander on the ground: turn, then crawl the members on it."""
         w = self.parts
-        b, g = w.bots, w.geometry
+        b = w.bots
         # the swarms that crawl, in order (each draws its turn in that order)
         wander = np.sort(sw.union(_G_SEARCH, _G_WANDER))
         if not len(wander):
@@ -262,20 +263,13 @@ class DecisionStep:
         heading = b.heading[lead]
         ux, uy = np.cos(heading), np.sin(heading)
         dist = self._ground_dist[acts]
-        ground_search = sw[_G_SEARCH]
-        if len(ground_search) and len(due):
-            cx, cy = p.cx[ground_search], p.cy[ground_search]
-            d, nearest = _nearest(g.tx[due], g.ty[due], cx, cy)
-            dx, dy = g.tx[due[nearest]] - cx, g.ty[due[nearest]] - cy
-            far = d > 1e-6
-            ux[ground_search[far]] = dx[far] / d[far]
-            uy[ground_search[far]] = dy[far] / d[far]
-            dist[ground_search] = np.minimum(dist[ground_search], d)
-        fleeing = sw[_G_FLEE]
-        fleeing = fleeing[p.adv_j[fleeing] >= 0]
+        if len(search := sw[_G_SEARCH]) and len(due):
+            self._toward_due(p, search, due, ux, uy, dist)
+        if len(fleeing := sw[_G_FLEE]):
+            fleeing = fleeing[p.adv_j[fleeing] >= 0]
         if len(fleeing):
-            ax, ay = w.adversaries.x[p.adv_j[fleeing]], w.adversaries.y[p.adv_j[fleeing]]
-            vx, vy = p.cx[fleeing] - ax, p.cy[fleeing] - ay
+            adv = p.adv_j[fleeing]
+            vx, vy = p.cx[fleeing] - w.adversaries.x[adv], p.cy[fleeing] - w.adversaries.y[adv]
             d = np.maximum(np.hypot(vx, vy), 1e-9)
             ux[fleeing], uy[fleeing] = vx / d, vy / d
         b.heading[lead[wander]] += b.rng.normal(0.0, 0.5, len(wander))
@@ -283,6 +277,20 @@ class DecisionStep:
         if len(movers):
             swarm_of = p.seg[movers]
             b.move_ground(p.mem[movers], ux[swarm_of], uy[swarm_of], dist[swarm_of])
+
+    def _toward_due(self, p: Perception, search: np.ndarray, due: np.ndarray, ux: np.ndarray,
+                    uy: np.ndarray, dist: np.ndarray) -> None:
+        """Head the searching swarms ``search`` for the nearest due tower, no further than it."""
+        g = self.parts.geometry
+        cx, cy = p.cx[search], p.cy[search]
+        tx, ty = g.tx[due], g.ty[due]
+        d, nearest = _nearest(tx, ty, cx, cy)
+        dx, dy = tx[nearest] - cx, ty[nearest] - cy
+        dist[search] = np.minimum(dist[search], d)
+        far = d > 1e-6
+        if not far.all():  # at the tower: keep the heading
+            search, dx, dy, d = search[far], dx[far], dy[far], d[far]
+        ux[search], uy[search] = dx / d, dy / d
 
     def _wire(self, p: Perception, acts: np.ndarray, wire_search: np.ndarray,
               movers: np.ndarray, needs: np.ndarray, due: np.ndarray) -> None:
@@ -310,9 +318,14 @@ class DecisionStep:
 
 
 def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
-    """Distance to, and index of, the nearest of the points (tx, ty) from each (x, y): a
-    k-d tree query's answer.  Few pairs are compared all at once (cheaper than building a
-    tree), with the tree's sum of squares; a tie leaves the choice to the tree."""
+    """Distance to, and index of, the nearest of the points (tx, ty) from each (x, y): the
+    answer of a query of scipy's k-d tree.
+
+    The distance is unique, the index too unless two points are as near.  Few pairs are
+    compared all at once (cheaper than building a tree), with the tree's sum of squares;
+    many go to a tree that is quicker to build, asked for two neighbours to see ties.  A
+    tie leaves the choice to the default tree.
+    """
     if len(x) * len(tx) <= _ALL_PAIRS:
         dx = tx - x[:, None]
         dy = ty - y[:, None]
@@ -321,6 +334,11 @@ def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
         best = d2[np.arange(len(x)), j]
         if ((d2 == best[:, None]).sum(axis=1) == 1).all():
             return np.sqrt(best), j
+    else:
+        tree = cKDTree(np.column_stack([tx, ty]), balanced_tree=False, compact_nodes=False)
+        d, j = tree.query(np.column_stack([x, y]), k=2)
+        if not (d[:, 0] == d[:, 1]).any():
+            return d[:, 0], j[:, 0]
     return cKDTree(np.column_stack([tx, ty])).query(np.column_stack([x, y]))
 
 

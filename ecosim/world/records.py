@@ -19,6 +19,7 @@ The columns are documented in docs/ecosystem.md ("What a run records").
 from __future__ import annotations
 
 from collections.abc import Callable
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,6 +44,7 @@ __all__ = [
 ]
 
 LONE_STATE = int(State.ALONE)  # Table 4: not in a swarm (17)
+_LEADER = attrgetter("leader")
 
 #: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
 EVENT_COLUMNS: dict[str, pa.DataType] = {
@@ -281,7 +283,7 @@ class TrajectorySampler:
         i = np.flatnonzero(b.alive)
         sw = b.swarm[i]
         member = sw >= 0
-        leaders = np.fromiter((s.leader for s in self.registry.swarms.values()), np.int64)
+        leaders = np.fromiter(map(_LEADER, self.registry.swarms.values()), np.int64)
         is_leader = np.zeros(b.n, bool)
         is_leader[leaders[leaders >= 0]] = True
         known = np.where(sw < len(self._state), sw, -1)  # -1: the sentinel, never decided

@@ -120,8 +120,9 @@ class IRCPopulation(_Preference):
     def _update(self, slots, s, k, r, s_next, p_sa):
         prm = self.params
         r_bar = self.know["r_bar"][slots]
-        p_sa = p_sa + float(prm.beta) * (r - r_bar)  # Eq. 22: p <- p + beta [r - r_bar]
-        self.know["r_bar"][slots] = r_bar + float(prm.alpha) * (r - r_bar)  # Eq. 23
+        excess = r - r_bar
+        p_sa = p_sa + float(prm.beta) * excess  # Eq. 22: p <- p + beta [r - r_bar]
+        self.know["r_bar"][slots] = r_bar + float(prm.alpha) * excess  # Eq. 23
         return p_sa, r_bar
 
 
