@@ -47,6 +47,10 @@ for _s, _acts in T.ACTION_SETS.items():
 
 
 _LEGAL = {s: frozenset(a) for s, a in T.ACTION_SETS.items()}
+# [s, a]: action a is in A(s), for a = 0 .. 12 and any code outside them clipped to 13
+_OUTSIDE = ACTION_MASKS.shape[1] + 1
+_IS_LEGAL = np.zeros((T.N_STATES, _OUTSIDE + 1), bool)
+_IS_LEGAL[:, 1:_OUTSIDE] = ACTION_MASKS == 1
 
 
 class IllegalActionError(EcosimError, ValueError):
@@ -208,10 +212,7 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
     if len(actions) > 16:  # many swarms: one table lookup finds any illegal action
-        legal = np.zeros(len(actions), bool)
-        known = (actions >= 1) & (actions <= ACTION_MASKS.shape[1])
-        legal[known] = ACTION_MASKS[batch.s[known], actions[known] - 1] == 1
-        if legal.all():
+        if _IS_LEGAL[batch.s, np.minimum(np.maximum(actions, 0), _OUTSIDE)].all():
             return
     for i, (s, a) in enumerate(zip(batch.s.tolist(), actions.tolist())):
         if a not in _LEGAL[s]:
