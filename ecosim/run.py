@@ -40,7 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 import pyarrow as pa
 
-from ecosim.run_writer import make_writer
+from ecosim.run_writer import start_writer
 from ecosim.scenario import Scenario
 from ecosim.world.tables import DANGER_STATES
 from learning.ethogram import Ethogram
@@ -53,6 +53,9 @@ TRAJECTORIES = "trajectories.parquet"
 EVENTS = "events.parquet"
 #: Simulated seconds between trajectory chunks handed to the writer (memory stays flat).
 TRAJECTORY_CHUNK = 30.0
+#: Trajectory rows a chunk holds at most, about: a big world's chunks come more often
+#: (10,000 bots: every 5 s, not 30 s; the runner's peak RSS 263 -> ~240 MB).
+TRAJECTORY_ROWS = 50_000
 
 
 class Companion(Protocol):
@@ -203,8 +206,10 @@ class Run:
         argv: the command line, for the manifest.
         overrides: the ``--set`` items already applied to ``scenario`` (for the manifest,
             beside the resolved scenario).
-        writer: "process" (files written by a writer process; the default) or "inline"
-            (in this process; sweeps use it, see :mod:`ecosim.run_writer`).
+        writer: "process" (files written by a writer process; the default), "spawn" or
+            "fork" (that process as a fresh interpreter or a fork, instead of by the
+            world's size) or "inline" (in this process; sweeps use it); see
+            :mod:`ecosim.run_writer`.
     """
 
     def __init__(
@@ -239,7 +244,8 @@ class Run:
         self._write_cpu = 0.0
         self._traj_time = 0.0
         self._sim_time = 0.0
-        self._next_traj = TRAJECTORY_CHUNK
+        self._traj_chunk = _trajectory_chunk(scenario)
+        self._next_traj = self._traj_chunk
         self._take_trajectory: Callable[[], pa.Table] | None = None
         self._take_events: Callable[[], pa.Table] | None = None
         self._state_steps: dict[int, int] = {}
@@ -298,7 +304,7 @@ class Run:
         self._write_cpu += time.thread_time() - c0
         if (self._take_trajectory or self._take_events) and summary.end >= self._next_traj:
             t0 = time.perf_counter()
-            self._next_traj = summary.end + TRAJECTORY_CHUNK
+            self._next_traj = summary.end + self._traj_chunk
             if self._take_trajectory is not None:
                 self._writer.trajectory(self._take_trajectory())
             if self._take_events is not None:
@@ -343,14 +349,20 @@ class Run:
             return self._execute(on_progress)
 
     def _execute(self, on_progress: Callable[[float], None] | None) -> RunResult:
-        sim = self.factory(self.scenario)
-        if self._stop_requested:
-            raise KeyboardInterrupt(self._stop_requested)
-        self.run_dir = make_run_dir(self.out, self.scenario)
+        # started before the world is built, so that a writer process's start-up overlaps it
+        writer = start_writer(self.writer_kind, self.scenario.bots.count)
+        try:
+            sim = self.factory(self.scenario)
+            if self._stop_requested:
+                raise KeyboardInterrupt(self._stop_requested)
+            self.run_dir = make_run_dir(self.out, self.scenario)
+            manifest = self._manifest(sim)
+        except BaseException:
+            writer.discard()
+            raise
         sc = self.scenario
-        manifest = self._manifest(sim)
         self._metadata = self.file_metadata()
-        self._writer = make_writer(self.writer_kind, self.run_dir, TRAJECTORIES, self._metadata)
+        self._writer = writer.open(self.run_dir, TRAJECTORIES, self._metadata)
         keep_traj = sc.output.trajectory_interval > 0
         self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
         self._take_events = getattr(sim, "take_records", None) if sc.output.events else None
@@ -507,6 +519,16 @@ def _count_states(ethogram: Ethogram, counts: dict[int, int]) -> None:
     states, n = np.unique(s[first], return_counts=True)
     for k, c in zip(states.tolist(), n.tolist(), strict=True):
         counts[k] = counts.get(k, 0) + c
+
+
+def _trajectory_chunk(scenario: Scenario) -> float:
+    """Simulated seconds between trajectory chunks: :data:`TRAJECTORY_CHUNK`, or less
+    when that many samples of every bot would exceed :data:`TRAJECTORY_ROWS` rows."""
+    interval = scenario.output.trajectory_interval
+    if interval <= 0:
+        return TRAJECTORY_CHUNK
+    rows_per_s = max(scenario.bots.count, 1) / interval
+    return min(TRAJECTORY_CHUNK, max(interval, TRAJECTORY_ROWS / rows_per_s))
 
 
 def _arrow_schema(ethogram: Ethogram) -> pa.Schema:

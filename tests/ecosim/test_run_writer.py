@@ -19,7 +19,7 @@ import pytest
 from procs import wait_for
 
 from ecosim import run_writer
-from ecosim.run_writer import GROUP_FILES, _recv_msg, _send_msg, make_writer
+from ecosim.run_writer import GROUP_FILES, _Channel, make_writer
 from learning.ethogram import Ethogram
 from learning.records import episodes_on_disk, ethogram_path, write_ethogram
 
@@ -28,7 +28,8 @@ META = {"scenario": "storm", "seed": 7, "method": "irc", "params": {"beta": 0.1}
 
 
 def _episode(k: int, rows: int, *, labels: bool = False) -> Ethogram:
-    """An ethogram with every column kind a run writes (NaN q, int8 d, float charge)."""
+    """An ethogram with every column kind a run writes (NaN q, int8 d, float charge), and
+    booleans and unsigned integers."""
     rng = np.random.default_rng(k)
     agent = (np.array([f"bot-{i % 3}" for i in range(rows)], dtype=object) if labels
              else rng.integers(0, 40, rows))
@@ -37,6 +38,7 @@ def _episode(k: int, rows: int, *, labels: bool = False) -> Ethogram:
         "s": rng.integers(0, 18, rows), "a": rng.integers(0, 8, rows),
         "q": np.where(rng.random(rows) < 0.5, np.nan, rng.random(rows)),
         "d": rng.integers(0, 2, rows).astype(np.int8), "charge": rng.random(rows),
+        "alive": rng.random(rows) < 0.9, "step": np.arange(rows, dtype=np.uint16),
     })
 
 
@@ -47,7 +49,7 @@ def _assert_same_file(got: Path, want: Path) -> None:
     pd.testing.assert_frame_equal(a.to_pandas(), b.to_pandas(), check_exact=True)
 
 
-@pytest.mark.parametrize("kind", ["process", "inline"])
+@pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
 def test_episode_files_equal_the_records_reference(kind: str, tmp_path: Path) -> None:
     """Longer and shorter episodes, string labels, an empty table, a new run value: every
     file equals write_ethogram's, row for row and key for key of its metadata."""
@@ -128,24 +130,35 @@ def test_a_full_group_is_committed_without_waiting(tmp_path: Path, monkeypatch) 
 
 
 def test_messages_to_the_writer_come_back_equal() -> None:
-    """Columns sent out of band, labels and Arrow tables: equal, dtype for dtype."""
-    from multiprocessing import Pipe
+    """Columns sent out of band, labels and Arrow tables: equal, dtype for dtype, and each
+    column aligned in the receiver's buffer, whatever the sizes before it."""
+    import socket
 
     cols = {"i8": np.arange(5, dtype=np.int8), "i64": np.arange(5) * 10**12,
             "f": np.array([0.5, np.nan, -1.0, np.inf, 2.0]), "b": np.arange(5) % 2 == 0,
             "strided": np.arange(10.0)[::2],
             "agent": np.array(["a", "b", "c", "d", "e"], dtype=object)}
     table = pa.table({"x": [1, 2]})
-    here, there = Pipe()
-    with here, there:
-        _send_msg(here, ("ethogram", 3, cols, {"seed": 1}))
-        _send_msg(here, ("trajectory", table))
-        kind, episode, got, meta = _recv_msg(there)
+    a, b = socket.socketpair()
+    here, there = _Channel(a), _Channel(b)
+    try:
+        here.send(("ethogram", 3, cols, {"seed": 1}))
+        here.send(("trajectory", table))
+        assert there.poll(5.0)
+        kind, episode, got, meta = there.recv()
         assert (kind, episode, meta) == ("ethogram", 3, {"seed": 1})
         for name, want in cols.items():
             assert got[name].dtype == want.dtype
             np.testing.assert_array_equal(got[name], want)
-        assert _recv_msg(there)[1].equals(table)
+            assert got[name].ctypes.data % got[name].dtype.alignment == 0
+        assert there.recv()[1].equals(table)
+        assert not there.poll()
+        here.close()
+        with pytest.raises(EOFError):
+            there.recv()
+    finally:
+        here.close()
+        there.close()
 
 
 def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
@@ -184,19 +197,17 @@ def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
 
 def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
         tmp_path: Path, monkeypatch) -> None:
-    """A full disk seen at the group's second fsync: the first file is committed, the rest
-    removed (never renamed unsynced), and the run is told why."""
+    """A full disk seen at the fsync of the group's second file (the group's files are
+    fsynced together): the first file is committed, the rest removed (never renamed
+    unsynced), and the run is told why."""
     import errno
     import os
 
     real_fsync = os.fsync
-    seen = []
 
     def fsync(fd: int) -> None:
-        if os.readlink(f"/proc/self/fd/{fd}").endswith(".tmp"):
-            seen.append(fd)
-            if len(seen) == 2:
-                raise OSError(errno.ENOSPC, "No space left on device")
+        if "/.episode-000001.parquet." in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", fsync)
@@ -232,3 +243,30 @@ def test_the_writer_yields_while_the_simulation_runs_and_not_once_it_is_over(
         assert os.getpriority(os.PRIO_PROCESS, pid) == mine
     finally:
         writer.close()
+
+
+def test_the_writer_process_holds_none_of_the_simulation(tmp_path: Path) -> None:
+    """A fresh interpreter, not a fork: no pandas, scipy or simpy mapped into it (numpy and
+    pyarrow only), and the group's SIGINT and SIGTERM ignored (the runner handles them)."""
+    import os
+
+    run = tmp_path / "run-h"
+    run.mkdir()
+    writer = make_writer("spawn", run, "trajectories.parquet", META)
+    try:
+        writer.ethogram(0, _episode(0, 10), META)  # pyarrow has built arrays by now
+        wait_for(lambda: list(run.rglob("*.parquet*")), 30, "the first file")
+        pid = writer._proc.pid
+        maps = Path(f"/proc/{pid}/maps").read_text()
+        assert "pyarrow" in maps and "numpy" in maps
+        for lib in ("/pandas/", "/scipy/", "/simpy/", "/cv2/"):
+            assert lib not in maps, lib
+        status = dict(line.split(":\t", 1) for line in
+                      Path(f"/proc/{pid}/status").read_text().splitlines() if ":\t" in line)
+        ignored = int(status["SigIgn"], 16)
+        assert ignored >> 1 & 1 and ignored >> 14 & 1  # bits of SIGINT (2), SIGTERM (15)
+        assert os.getpid() != pid
+    finally:
+        writer.close()
+    assert writer._proc.returncode == 0 and writer.files == 1
+
