@@ -118,11 +118,13 @@ class Bots:
         """``k`` new bots born at ``t`` (placed as at the start); returns their slots.
 
         Slots of removed bots are reused, so the arrays grow only when the population
-        itself does.
+        itself does, and by an eighth (every tick works on whole arrays: doubling them
+        for a few arrivals would double its cost; an arrival takes the lowest free slot,
+        so how much they grow changes no slot).
         """
         free = np.flatnonzero(~self.alive & (self.swarm < 0))[:k]
         if len(free) < k:
-            self._grow(max(k - len(free), self.n))
+            self._grow(max(k - len(free), self.n // 8, 1))
             free = np.flatnonzero(~self.alive & (self.swarm < 0))[:k]
         x, y = self._place(k)
         c = self.cfg
@@ -182,20 +184,17 @@ class Bots:
     def energy(self, dt: float, irradiance: float, t: float) -> np.ndarray:
         """One tick of drain and solar gain; returns the bots that shut down this tick."""
         c = self.cfg
-        act = self.activity
         drain = np.array(
             [c.idle_drain, c.move_drain, c.move_drain * c.rapid_drain_factor, c.idle_drain, 0.0]
-        )[act]
-        f = c.passive_solar  # solar cells collect whatever the bot does; Recharge faces the sun
-        gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])[act]
-        gain_f = np.where(self.dormant, SHUTDOWN_SOLAR_FRACTION, gain_f)
-        drain = np.where(self.dormant, 0.0, drain)
-        alive = self.alive
-        self.charge = np.where(
-            alive,
-            np.clip(self.charge + dt * (c.solar_recharge * irradiance * gain_f - drain), 0.0, 1.0),
-            self.charge,
         )
+        f = c.passive_solar  # solar cells collect whatever the bot does; Recharge faces the sun
+        gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])
+        # the change of charge per activity (a shut-down bot's whatever it was doing), then
+        # per bot: the same operations on the same numbers as per bot throughout
+        step = (dt * (c.solar_recharge * irradiance * gain_f - drain))[
+            np.where(self.dormant, SHUTDOWN, self.activity)]
+        alive = self.alive
+        self.charge = np.where(alive, np.clip(self.charge + step, 0.0, 1.0), self.charge)
         off = alive & ~self.dormant & (self.charge <= 0.0)
         off_idx = np.flatnonzero(off)
         if len(off_idx):

@@ -233,7 +233,8 @@ def test_dissolved_swarm_rows_stay_in_the_episode():
 
 
 def test_components_match_scipy():
-    """The vectorised connected components give scipy.sparse.csgraph's labels."""
+    """The vectorised connected components give scipy.sparse.csgraph's labels, and each
+    component's smallest node."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -243,10 +244,11 @@ def test_components_match_scipy():
     rng = np.random.default_rng(1)
     for n, r in ((1, 1.0), (50, 0.0), (300, 30.0), (2000, 40.0), (500, 200.0)):
         pairs = cKDTree(rng.uniform(0, 1000, (n, 2))).query_pairs(r, output_type="ndarray")
-        k, lab = components(n, pairs)
+        k, lab, first = components(n, pairs)
         g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
         k2, lab2 = connected_components(g, directed=False)
         assert k == k2 and lab.tolist() == lab2.tolist()
+        assert first.tolist() == [int(np.flatnonzero(lab2 == c)[0]) for c in range(k2)]
 
 
 def test_lone_bot_searches_out_a_bot_in_range():
@@ -265,3 +267,36 @@ def test_lone_bot_rests_when_low():
     place(sim, [(100, 100)])
     sim.run(until=2.0)
     assert (sim.bots.x[0], sim.bots.y[0]) == (100.0, 100.0)
+
+
+def test_swarms_formed_in_one_update_in_group_order():
+    """Groups of lone bots formed at once get ids in the order of their smallest bot, the
+    leader elect would choose (earliest birth, then lowest index), and their events and
+    centres in that order."""
+    from ecosim.world.boundary import Formed
+
+    sim = Simulation(quiet(9))
+    place(sim, [(500, 100), (100, 100), (120, 100), (300, 100), (310, 100), (320, 100),
+                (700, 100), (720, 100), (510, 100)])
+    sim.bots.born[:] = [0.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+    reg = sim.registry
+    reg.update(0.0)
+    formed = [e for e in sim.world.take_events() if isinstance(e, Formed)]
+    assert [(e.swarm, e.members, e.leader) for e in formed] == [
+        (0, (0, 8), 0), (1, (1, 2), 1), (2, (3, 4, 5), 4), (3, (6, 7), 6)]
+    assert [(s.id, s.leader, s.members.tolist()) for s in reg.swarms.values()] == [
+        (0, 0, [0, 8]), (1, 1, [1, 2]), (2, 4, [3, 4, 5]), (3, 6, [6, 7])]
+    log = sim.world.event_log.take().to_pylist()
+    assert [(r["swarm"], r["x"]) for r in log if r["kind"] == "swarm_formed"] == [
+        (0, 505.0), (1, 110.0), (2, 310.0), (3, 710.0)]
+    assert sim.bots.swarm.tolist() == [0, 1, 1, 2, 2, 2, 3, 3, 0]
+
+
+def test_arrivals_grow_the_arrays_by_an_eighth_into_the_lowest_free_slots():
+    """A full population grows by an eighth for an arrival; freed slots are taken first."""
+    sim = Simulation(quiet(16))
+    b = sim.bots
+    assert b.add(1, 1.0).tolist() == [16] and b.n == 18
+    assert b.add(2, 1.0).tolist() == [17, 18] and b.n == 20
+    b.kill(np.array([3]), "test")
+    assert b.add(1, 2.0).tolist() == [3] and b.uid[3] == 19
