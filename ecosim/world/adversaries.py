@@ -4,7 +4,7 @@ drain charge and can destroy bots (App. A: "attacks by animals").
 All adversaries of all populations move in one vectorised step, a SimPy process that
 runs half a decision step after each world tick (so adversaries act between swarm
 decisions).  A hunting adversary heads for the nearest visible bot on the ground
-(a :class:`SortedCells` over those bots, one batched query; the same cells
+(a :class:`~ecosim.world.grid.SortedCells` over those bots, one batched query; the same cells
 find the victims of every attack); the others roam on a correlated random
 walk and turn back at the world's edge.  An adversary attacks at most once per
 ``attack_interval``: every visible ground bot within ``attack_range`` loses
@@ -24,8 +24,8 @@ from ecosim.world.grid import (
     GRID_MIN_POINTS,
     TREE_OPTS,
     CellGrid,
+    SortedCells,
     TreeIndex,
-    _ranges,
     neighbour_index,
 )
 from ecosim.world.geometry import Geometry
@@ -34,79 +34,6 @@ from ecosim.world.records import NULL_LOG
 __all__ = ["Adversaries"]
 
 _TURN = 0.6  # roaming heading noise (rad per sqrt(s))
-_ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
-_WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
-
-
-class SortedCells:
-    """Points sorted by square cell of side ``side`` (a hair more, so rounding never parts a
-    pair), to ask about the points near a few places: every point within ``side`` of a place
-    is in its cell or one of the eight around it.  A cell is the position over the side,
-    truncated (the two cells either side of 0 are one, twice as wide: still true); three
-    ``searchsorted`` find a place's rows of three cells.
-
-    It answers the questions of :class:`~ecosim.world.grid.CellGrid` asked of the places
-    (the same numbers as the k-d tree) with fewer passes for a few places.
-
-    Args:
-        x, y: the points.
-        side: the cell side, at least the largest distance asked about.
-    """
-
-    def __init__(self, x: np.ndarray, y: np.ndarray, side: float) -> None:
-        self.n = len(x)
-        self.inv = 1.0 / (side * (1.0 + 1e-9))
-        key = self._key(x, y)
-        self.order = np.argsort(key)
-        self.keys = key[self.order]
-        self.xs, self.ys = x[self.order], y[self.order]
-
-    def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return (y * self.inv).astype(np.int64) * _ROW + (x * self.inv).astype(np.int64)
-
-    def _around(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(place, point in sorted order, squared distance) for every point in the nine
-        cells around each place, by place."""
-        west = self._key(x, y)[:, None] + _WEST
-        lo = np.searchsorted(self.keys, west)
-        which, q = _ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
-        place = which // 3
-        dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
-        return place, q, dx * dx + dy * dy
-
-    def nearest(
-        self, x: np.ndarray, y: np.ndarray, bound: float
-    ) -> tuple[np.ndarray, np.ndarray, bool]:
-        """(distance, index) of the nearest point closer than ``bound`` to each place (inf/n
-        beyond it) and whether that is the tree's answer (False when two points are exactly
-        as near: a tree breaks the tie by its layout)."""
-        dist, idx = np.full(len(x), np.inf), np.full(len(x), self.n, np.int64)
-        place, q, d2 = self._around(x, y)
-        inside = np.flatnonzero(d2 < bound * bound)
-        if not len(inside):
-            return dist, idx, True
-        place, q, d2 = place[inside], q[inside], d2[inside]
-        low = np.full(len(x), np.inf)
-        np.minimum.at(low, place, d2)
-        best = np.flatnonzero(d2 == low[place])
-        at = place[best]
-        dist[at], idx[at] = np.sqrt(d2[best]), self.order[q[best]]
-        return dist, idx, len(best) == np.count_nonzero(low < np.inf)
-
-    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(place, index) of every point at most ``r`` (per place, at most the side) from
-        each place, ascending by place then index (``query_ball_point``)."""
-        place, q, d2 = self._around(x, y)
-        near = np.flatnonzero(d2 <= r[place] * r[place])
-        place, i = place[near], self.order[q[near]]
-        by = np.lexsort((i, place))
-        return place[by], i[by]
-
-    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
-        """:meth:`within`, one array of indices per place."""
-        place, idx = self.within(x, y, r)
-        bounds = np.searchsorted(place, np.arange(len(x) + 1)).tolist()
-        return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
 
 
 class Adversaries:

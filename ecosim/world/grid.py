@@ -13,6 +13,10 @@ with the squared bound), so a world that used the tree before draws the same num
 :meth:`CellGrid.pairs` is ``query_pairs(r)`` (distance at most ``r``) and
 :meth:`CellGrid.second_nearest` is column 1 of ``query(points, k=2,
 distance_upper_bound=nextafter(r, inf))`` for points of the grid.
+
+:class:`SortedCells` answers the same questions for a few places about many points (the
+adversaries' hunt and attacks, and a swarm's nearest adversary): points sorted by cell,
+three ``searchsorted`` per place.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid", "TreeIndex", "neighbour_index"]
+__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index"]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
@@ -32,6 +36,8 @@ TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 _THREE = np.arange(3)
+_ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
+_WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
 
 
 def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,6 +59,12 @@ def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return order, key[order]
     packed = np.sort(key * n + np.arange(n))
     return packed % n, packed // n
+
+
+def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
+    """``idx`` (ascending by ``place``) as one array per place ``0 .. n-1``."""
+    bounds = np.searchsorted(place, np.arange(n + 1)).tolist()
+    return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
 
 
 class CellGrid:
@@ -190,9 +202,7 @@ class CellGrid:
 
     def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
         """:meth:`within`, one array of indices per place."""
-        row, idx = self.within(x, y, r)
-        bounds = np.searchsorted(row, np.arange(len(x) + 1)).tolist()
-        return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+        return by_place(*self.within(x, y, r), len(x))
 
     def second_nearest(
         self, points: np.ndarray, bound: float
@@ -232,6 +242,75 @@ class CellGrid:
         kx[has], ky[has] = self.xs[q[at]], self.ys[q[at]]
         tie = (d2 == kth[row]) & ((self.xs[q] != kx[row]) | (self.ys[q] != ky[row]))
         return dist, idx, not tie.any()
+
+
+class SortedCells:
+    """Points sorted by square cell of side ``side`` (a hair more, so rounding never parts a
+    pair), to ask about the points near a few places: every point within ``side`` of a place
+    is in its cell or one of the eight around it.  A cell is the position over the side,
+    truncated (the two cells either side of 0 are one, twice as wide: still true); three
+    ``searchsorted`` find a place's rows of three cells.
+
+    It answers the questions of :class:`CellGrid` asked of the places
+    (the same numbers as the k-d tree) with fewer passes for a few places.
+
+    Args:
+        x, y: the points.
+        side: the cell side, at least the largest distance asked about.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, side: float) -> None:
+        self.n = len(x)
+        self.inv = 1.0 / (side * (1.0 + 1e-9))
+        key = self._key(x, y)
+        self.order = np.argsort(key)
+        self.keys = key[self.order]
+        self.xs, self.ys = x[self.order], y[self.order]
+
+    def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return (y * self.inv).astype(np.int64) * _ROW + (x * self.inv).astype(np.int64)
+
+    def _around(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(place, point in sorted order, squared distance) for every point in the nine
+        cells around each place, by place."""
+        west = self._key(x, y)[:, None] + _WEST
+        lo = np.searchsorted(self.keys, west)
+        which, q = _ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
+        place = which // 3
+        dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
+        return place, q, dx * dx + dy * dy
+
+    def nearest(
+        self, x: np.ndarray, y: np.ndarray, bound: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(distance, index) of the nearest point closer than ``bound`` to each place (inf/n
+        beyond it) and whether that is the tree's answer (False when two points are exactly
+        as near: a tree breaks the tie by its layout)."""
+        dist, idx = np.full(len(x), np.inf), np.full(len(x), self.n, np.int64)
+        place, q, d2 = self._around(x, y)
+        inside = np.flatnonzero(d2 < bound * bound)
+        if not len(inside):
+            return dist, idx, True
+        place, q, d2 = place[inside], q[inside], d2[inside]
+        low = np.full(len(x), np.inf)
+        np.minimum.at(low, place, d2)
+        best = np.flatnonzero(d2 == low[place])
+        at = place[best]
+        dist[at], idx[at] = np.sqrt(d2[best]), self.order[q[best]]
+        return dist, idx, len(best) == np.count_nonzero(low < np.inf)
+
+    def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(place, index) of every point at most ``r`` (per place, at most the side) from
+        each place, ascending by place then index (``query_ball_point``)."""
+        place, q, d2 = self._around(x, y)
+        near = np.flatnonzero(d2 <= r[place] * r[place])
+        place, i = place[near], self.order[q[near]]
+        by = np.lexsort((i, place))
+        return place[by], i[by]
+
+    def hits(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
+        """:meth:`within`, one array of indices per place."""
+        return by_place(*self.within(x, y, r), len(x))
 
 
 class TreeIndex:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from ecosim.world.adversaries import SortedCells
+from ecosim.world.grid import SortedCells
 from ecosim.world.geometry import TowerCells
 
 # unit vectors with exact components: points this far along them are exactly at the range
