@@ -329,7 +329,8 @@ def main() -> None:
         r = spawn("run", 10000, secs, args.method)
         print(f"ecosim run, 10,000 bots, {secs:g} s: {r['status']}; peak RSS simulation "
               f"{r['rss_mb']:.0f} MB, writer {r['writer_rss_mb']:.0f} MB (each counts the pages "
-              f"they share after the fork); sampled peak of both together: PSS "
+              f"they share, if any: the writer is a fresh interpreter from 2,000 bots); "
+              f"sampled peak of both together: PSS "
               f"{r['peak_pss_total_mb']:.0f} MB (shared pages once), "
               f"RSS {r['peak_rss_total_mb']:.0f} MB")
     if args.big:
