@@ -49,6 +49,19 @@ def _assert_same_file(got: Path, want: Path) -> None:
     pd.testing.assert_frame_equal(a.to_pandas(), b.to_pandas(), check_exact=True)
 
 
+def _open(run: Path, kind: str):
+    """A new run folder and a ``kind`` writer on it."""
+    run.mkdir()
+    return run, make_writer(kind, run, "trajectories.parquet", META)
+
+
+def _write(writer, episodes: int, rows: int) -> None:
+    """Episodes 0 .. episodes-1 of ``rows`` rows each, then close."""
+    for k in range(episodes):
+        writer.ethogram(k, _episode(k, rows), META)
+    writer.close()
+
+
 @pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
 def test_episode_files_equal_the_records_reference(kind: str, tmp_path: Path) -> None:
     """Longer and shorter episodes, string labels, an empty table, a new run value: every
@@ -76,12 +89,8 @@ def test_episode_files_equal_the_records_reference(kind: str, tmp_path: Path) ->
 
 def test_every_reader_opens_the_episode_files(tmp_path: Path) -> None:
     """pandas, pyarrow, duckdb and polars read the same rows and run columns."""
-    run = tmp_path / "run-b"
-    run.mkdir()
-    writer = make_writer("process", run, "trajectories.parquet", META)
-    for k in range(3):
-        writer.ethogram(k, _episode(k, 20), META)
-    writer.close()
+    run, writer = _open(tmp_path / "run-b", "process")
+    _write(writer, 3, 20)
     glob = str(run / "ethograms" / "*.parquet")
     assert len(pd.read_parquet(run / "ethograms")) == 60
     assert pq.read_table(ethogram_path(run, 1)).column("run").to_pylist() == ["run-b"] * 20
@@ -95,9 +104,7 @@ def test_every_reader_opens_the_episode_files(tmp_path: Path) -> None:
 def test_a_group_is_committed_when_the_writer_is_idle(tmp_path: Path) -> None:
     """Fewer episodes than a group, then nothing: they appear under their names anyway,
     each whole, and no temporary file stays once they have."""
-    run = tmp_path / "run-c"
-    run.mkdir()
-    writer = make_writer("process", run, "trajectories.parquet", META)
+    run, writer = _open(tmp_path / "run-c", "process")
     try:
         for k in range(3):
             writer.ethogram(k, _episode(k, 10), META)
@@ -114,9 +121,7 @@ def test_a_group_is_committed_when_the_writer_is_idle(tmp_path: Path) -> None:
 def test_a_full_group_is_committed_without_waiting(tmp_path: Path, monkeypatch) -> None:
     """In process (sweeps): the GROUP_FILES-th file commits the group, before close."""
     monkeypatch.setattr(run_writer, "GROUP_SECONDS", 3600.0)
-    run = tmp_path / "run-d"
-    run.mkdir()
-    writer = make_writer("inline", run, "trajectories.parquet", META)
+    run, writer = _open(tmp_path / "run-d", "inline")
     for k in range(GROUP_FILES - 1):
         writer.ethogram(k, _episode(k, 4), META)
     assert episodes_on_disk(run) == set()  # waiting for their group (temporary files)
@@ -180,12 +185,8 @@ def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
 
     monkeypatch.setattr(os, "fsync", fsync)
     monkeypatch.setattr(os, "replace", replace)
-    run = tmp_path / "run-e"
-    run.mkdir()
-    writer = make_writer("inline", run, "trajectories.parquet", META)
-    for k in range(3):
-        writer.ethogram(k, _episode(k, 4), META)
-    writer.close()
+    run, writer = _open(tmp_path / "run-e", "inline")
+    _write(writer, 3, 4)
     folder = str(run / "ethograms")
     renamed = [path for what, path in calls if what == "rename"]
     assert len(renamed) == 3
@@ -211,9 +212,7 @@ def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", fsync)
-    run = tmp_path / "run-f"
-    run.mkdir()
-    writer = make_writer("inline", run, "trajectories.parquet", META)
+    run, writer = _open(tmp_path / "run-f", "inline")
     for k in range(3):
         writer.ethogram(k, _episode(k, 4), META)
     with pytest.raises(run_writer.WriterError, match="no space left on device"):
@@ -229,9 +228,7 @@ def test_the_writer_yields_while_the_simulation_runs_and_not_once_it_is_over(
     lowering a niceness is permitted), so a busy machine does not hold the run's end."""
     import os
 
-    run = tmp_path / "run-g"
-    run.mkdir()
-    writer = make_writer("process", run, "trajectories.parquet", META)
+    run, writer = _open(tmp_path / "run-g", "process")
     mine = os.getpriority(os.PRIO_PROCESS, 0)
     try:
         pid = writer._proc.pid
@@ -250,9 +247,7 @@ def test_the_writer_process_holds_none_of_the_simulation(tmp_path: Path) -> None
     pyarrow only), and the group's SIGINT and SIGTERM ignored (the runner handles them)."""
     import os
 
-    run = tmp_path / "run-h"
-    run.mkdir()
-    writer = make_writer("spawn", run, "trajectories.parquet", META)
+    run, writer = _open(tmp_path / "run-h", "spawn")
     try:
         writer.ethogram(0, _episode(0, 10), META)  # pyarrow has built arrays by now
         wait_for(lambda: list(run.rglob("*.parquet*")), 30, "the first file")
