@@ -58,6 +58,12 @@ class Bots:
         n = cfg.count
         self.event_log = NULL_LOG
         self.cfg = cfg
+        # drain and the solar fraction collected, by activity (IDLE .. SHUTDOWN): the
+        # solar cells collect whatever the bot does; Recharge faces the sun
+        self._drain = np.array([cfg.idle_drain, cfg.move_drain,
+                                cfg.move_drain * cfg.rapid_drain_factor, cfg.idle_drain, 0.0])
+        f = cfg.passive_solar
+        self._gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])
         self.geometry = geometry
         self.rng = rng
         self.n = n
@@ -184,14 +190,9 @@ class Bots:
     def energy(self, dt: float, irradiance: float, t: float) -> np.ndarray:
         """One tick of drain and solar gain; returns the bots that shut down this tick."""
         c = self.cfg
-        drain = np.array(
-            [c.idle_drain, c.move_drain, c.move_drain * c.rapid_drain_factor, c.idle_drain, 0.0]
-        )
-        f = c.passive_solar  # solar cells collect whatever the bot does; Recharge faces the sun
-        gain_f = np.array([f, f, f, 1.0, SHUTDOWN_SOLAR_FRACTION])
         # the change of charge per activity (a shut-down bot's whatever it was doing), then
         # per bot: the same operations on the same numbers as per bot throughout
-        step = (dt * (c.solar_recharge * irradiance * gain_f - drain))[
+        step = (dt * (c.solar_recharge * irradiance * self._gain_f - self._drain))[
             np.where(self.dormant, SHUTDOWN, self.activity)]
         alive = self.alive
         self.charge = np.where(alive, np.clip(self.charge + step, 0.0, 1.0), self.charge)
