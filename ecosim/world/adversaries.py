@@ -14,6 +14,8 @@ invisible to adversaries until their next decision; shut-down bots are visible.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import simpy
 from scipy.spatial import cKDTree
@@ -78,6 +80,12 @@ class Adversaries:
         self.speed, self.sensor = col("speed"), col("sensor_range")
         self.attack_range, self.attack_drain = col("attack_range"), col("attack_drain")
         self.attack_interval, self.kill_chance = col("attack_interval"), col("kill_chance")
+        # fixed for the run: a hunter stops half its attack range short of its prey, and
+        # hunts the nearest bot closer than the farthest sensor range (the tree's strict bound)
+        self._keep_off = 0.5 * self.attack_range
+        self._sense_bound = math.nextafter(float(self.sensor.max()), math.inf) if n else 0.0
+        self._step_dt: float | None = None
+        self._stride, self._reach = np.zeros(n), 0.0
         self.x = rng.uniform(0, geometry.width, n)
         self.y = rng.uniform(0, geometry.height, n)
         self.heading = rng.uniform(0, 2 * np.pi, n)
@@ -97,71 +105,89 @@ class Adversaries:
     def step(self, dt: float) -> None:
         """Move every adversary one step and let the ready ones attack."""
         b, t = self.bots, self.env.now
-        visible = np.flatnonzero(b.alive & (b.support == GROUND) & (b.hidden_until <= t))
-        hunting = np.zeros(self.n, bool)
-        index = None
+        visible = (b.alive & (b.support == GROUND) & (b.hidden_until <= t)).nonzero()[0]
+        stride = self._per_step(dt)
+        hunting = None
         if len(visible):
-            index, d, j = self._hunt(visible, dt)
+            index, d, j = self._hunt(visible)
             hunting = d <= self.sensor
-        if hunting.any():
-            h = np.flatnonzero(hunting)
-            tgt = visible[j[h]]
-            vx, vy = b.x[tgt] - self.x[h], b.y[tgt] - self.y[h]
-            dist = np.maximum(d[h], 1e-9)
-            step = np.minimum(
-                self.speed[h] * dt, np.maximum(dist - 0.5 * self.attack_range[h], 0.0)
-            )
-            self.x[h] += vx / dist * step
-            self.y[h] += vy / dist * step
-            self.heading[h] = np.arctan2(vy, vx)
-        r = np.flatnonzero(~hunting)
-        if len(r):
-            self.heading[r] += self.rng.normal(0.0, _TURN * np.sqrt(dt), len(r))
-            nx = self.x[r] + np.cos(self.heading[r]) * self.speed[r] * dt
-            ny = self.y[r] + np.sin(self.heading[r]) * self.speed[r] * dt
-            out_x = (nx < 0) | (nx > self.geometry.width)
-            out_y = (ny < 0) | (ny > self.geometry.height)
-            self.heading[r[out_x]] = np.pi - self.heading[r[out_x]]
-            self.heading[r[out_y]] = -self.heading[r[out_y]]
-            self.x[r], self.y[r] = self.geometry.clip_xy(nx, ny)
-        if index is not None:
+        x, y, heading = self._roam(hunting, dt)
+        if hunting is not None and np.count_nonzero(hunting):
+            hx, hy, hh = self._chase(visible, d, j, stride)
+            x, y, heading = (np.where(hunting, hx, x), np.where(hunting, hy, y),
+                             np.where(hunting, hh, heading))
+        self.x, self.y, self.heading = x, y, heading
+        if hunting is not None:
             # only an adversary whose nearest visible bot was within reach can attack
-            d_after = np.where(hunting, np.maximum(d - self.speed * dt, 0.0), np.inf)
-            self._attack(index, visible, t, d_after <= self.attack_range)
+            # (max(d - stride, 0) <= attack range, which is positive)
+            self._attack(index, visible, t, hunting & (d - stride <= self.attack_range))
+
+    def _per_step(self, dt: float) -> np.ndarray:
+        """Each adversary's stride in a step of ``dt``; keeps :attr:`_reach`, the farthest
+        one senses or attacks in such a step (both fixed for a ``dt``: worked out once)."""
+        if dt != self._step_dt:
+            self._step_dt, self._stride = dt, self.speed * dt
+            self._reach = max(float(self.sensor.max()),
+                              float((self.attack_range + self._stride).max()))
+        return self._stride
+
+    def _roam(
+        self, hunting: np.ndarray | None, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every adversary's next (x, y, heading) on its correlated random walk, turning back
+        at the world's edge; only the others than ``hunting`` draw their turns, in order."""
+        heading = self.heading
+        roams = np.arange(self.n) if hunting is None else (~hunting).nonzero()[0]
+        if len(roams):
+            turn = np.zeros(self.n)
+            turn[roams] = self.rng.normal(0.0, _TURN * math.sqrt(dt), len(roams))
+            heading = heading + turn
+        nx = self.x + np.cos(heading) * self.speed * dt
+        ny = self.y + np.sin(heading) * self.speed * dt
+        g = self.geometry
+        heading = np.where((nx < 0) | (nx > g.width), np.pi - heading, heading)
+        heading = np.where((ny < 0) | (ny > g.height), -heading, heading)
+        return *g.clip_xy(nx, ny), heading
+
+    def _chase(
+        self, visible: np.ndarray, d: np.ndarray, j: np.ndarray, stride: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every adversary's next (x, y, heading) toward its nearest visible bot (at
+        distance ``d``, ``visible[j]``), stopping half its attack range short; meaningful
+        for the hunters only (an adversary with no bot in reach has ``j = len(visible)``)."""
+        prey = visible[np.minimum(j, len(visible) - 1)]
+        vx, vy = self.bots.x[prey] - self.x, self.bots.y[prey] - self.y
+        dist = np.maximum(d, 1e-9)
+        step = np.minimum(stride, np.maximum(dist - self._keep_off, 0.0))
+        return self.x + vx / dist * step, self.y + vy / dist * step, np.arctan2(vy, vx)
 
     def _hunt(
-        self, visible: np.ndarray, dt: float
+        self, visible: np.ndarray
     ) -> tuple[SortedCells | CellGrid | TreeIndex, np.ndarray, np.ndarray]:
         """An index over the visible bots (cells as wide as the farthest reach: an
         adversary's nearest bot and its attack's victims are in its cell or a neighbouring
         one), and (distance, index into ``visible``) of each adversary's nearest."""
         bx, by = self.bots.x[visible], self.bots.y[visible]
-        reach = np.nextafter(float(self.sensor.max()), np.inf)  # the tree's bound is strict
-        index: SortedCells | CellGrid | TreeIndex = SortedCells(bx, by, self._reach(dt))
-        d, j, exact = index.nearest(self.x, self.y, reach)
+        bound = self._sense_bound
+        index: SortedCells | CellGrid | TreeIndex = SortedCells(bx, by, self._reach)
+        d, j, exact = index.nearest(self.x, self.y, bound)
         if not exact:  # two bots tie for nearest: as a grid or tree named it before
-            index = neighbour_index(bx, by, None, self._reach(dt))
-            d, j, exact = index.nearest(self.x, self.y, reach)
+            index = neighbour_index(bx, by, None, self._reach)
+            d, j, exact = index.nearest(self.x, self.y, bound)
             if not exact:
-                d, j = self._tree_nearest(visible, dt, reach)
+                d, j = self._tree_nearest(visible, bound)
         return index, d, j
 
-    def _reach(self, dt: float) -> float:
-        """The farthest an adversary senses or attacks in a step of ``dt``."""
-        return max(float(self.sensor.max()), float((self.attack_range + self.speed * dt).max()))
-
-    def _tree_nearest(
-        self, visible: np.ndarray, dt: float, reach: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _tree_nearest(self, visible: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
         """(distance, index into ``visible``) of each adversary's nearest bot as the k-d
         tree over the reachable bots names it (for a tie between two bots)."""
         b = self.bots
-        sub = np.flatnonzero(self._reachable(b.x[visible], b.y[visible], dt))
+        sub = np.flatnonzero(self._reachable(b.x[visible], b.y[visible]))
         tree = cKDTree(np.column_stack([b.x[visible[sub]], b.y[visible[sub]]]), **TREE_OPTS)
-        d, j = tree.query(np.column_stack([self.x, self.y]), distance_upper_bound=reach)
+        d, j = tree.query(np.column_stack([self.x, self.y]), distance_upper_bound=bound)
         return d, np.append(sub, len(visible))[j]
 
-    def _reachable(self, x: np.ndarray, y: np.ndarray, dt: float) -> np.ndarray:
+    def _reachable(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Mask of the points an adversary may sense or attack this step (a superset).
 
         Cells of side ``c`` at least the farthest reach (sensor range, or a step plus the
@@ -171,7 +197,7 @@ class Adversaries:
         True) when the grid would be large beside the points.  Only called on a
         :class:`~ecosim.world.grid.CellGrid`'s tie, so on at least ``GRID_MIN_POINTS``.
         """
-        c = 1.01 * self._reach(dt) + 1e-6
+        c = 1.01 * self._reach + 1e-6
         w = self.geometry.width, self.geometry.height
         nx, ny = int(w[0] // c) + 1, int(w[1] // c) + 1
         if nx * ny > 8 * (len(x) + self.n) + 4096:
@@ -191,7 +217,7 @@ class Adversaries:
         self, grid: SortedCells | CellGrid | TreeIndex, visible: np.ndarray, t: float,
         near: np.ndarray,
     ) -> None:
-        ready = np.flatnonzero(near & (t - self.last_attack >= self.attack_interval))
+        ready = (near & (t - self.last_attack >= self.attack_interval)).nonzero()[0]
         if not len(ready):
             return
         x, y, r = self.x[ready], self.y[ready], self.attack_range[ready]
@@ -266,7 +292,7 @@ class Adversaries:
         m = len(x)
         if not self.n or not m:
             return np.full(m, np.inf), np.full(m, -1, np.int64)
-        bound = np.nextafter(within, np.inf)
+        bound = math.nextafter(within, math.inf)
         d, j, exact = SortedCells(self.x, self.y, within).nearest(x, y, bound)
         if exact:
             return d, np.where(j < self.n, j, -1)

@@ -203,7 +203,7 @@ class Geometry:
 
     def clip_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Keep points on the plane [0, width] x [0, height]."""
-        return np.clip(x, 0.0, self.width), np.clip(y, 0.0, self.height)
+        return x.clip(0.0, self.width), y.clip(0.0, self.height)  # the method: no dispatch
 
 
 class Towers:
