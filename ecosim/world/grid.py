@@ -42,9 +42,10 @@ _WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below,
 
 def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(which range, value) for every value of the ranges ``[start, start + length)``."""
-    which = np.repeat(np.arange(len(lengths)), lengths)
-    offset = np.cumsum(lengths) - lengths
-    return which, starts[which] + (np.arange(len(which)) - offset[which])
+    which = np.arange(len(lengths)).repeat(lengths)
+    # value k of the run is its range's start + (k - where the range begins in the run)
+    shift = starts - (lengths.cumsum() - lengths)
+    return which, shift[which] + np.arange(len(which))
 
 
 def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +64,7 @@ def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
     """``idx`` (ascending by ``place``) as one array per place ``0 .. n-1``."""
-    bounds = np.searchsorted(place, np.arange(n + 1)).tolist()
+    bounds = place.searchsorted(np.arange(n + 1)).tolist()
     return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
 
 
@@ -263,7 +264,7 @@ class SortedCells:
         self.n = len(x)
         self.inv = 1.0 / (side * (1.0 + 1e-9))
         key = self._key(x, y)
-        self.order = np.argsort(key)
+        self.order = key.argsort()
         self.keys = key[self.order]
         self.xs, self.ys = x[self.order], y[self.order]
 
@@ -274,8 +275,8 @@ class SortedCells:
         """(place, point in sorted order, squared distance) for every point in the nine
         cells around each place, by place."""
         west = self._key(x, y)[:, None] + _WEST
-        lo = np.searchsorted(self.keys, west)
-        which, q = _ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
+        lo = self.keys.searchsorted(west)  # the methods: numpy's functions add a dispatch
+        which, q = _ranges(lo.ravel(), (self.keys.searchsorted(west + 3) - lo).ravel())
         place = which // 3
         dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
         return place, q, dx * dx + dy * dy
@@ -288,13 +289,13 @@ class SortedCells:
         as near: a tree breaks the tie by its layout)."""
         dist, idx = np.full(len(x), np.inf), np.full(len(x), self.n, np.int64)
         place, q, d2 = self._around(x, y)
-        inside = np.flatnonzero(d2 < bound * bound)
+        inside = (d2 < bound * bound).nonzero()[0]
         if not len(inside):
             return dist, idx, True
         place, q, d2 = place[inside], q[inside], d2[inside]
         low = np.full(len(x), np.inf)
         np.minimum.at(low, place, d2)
-        best = np.flatnonzero(d2 == low[place])
+        best = (d2 == low[place]).nonzero()[0]
         at = place[best]
         dist[at], idx[at] = np.sqrt(d2[best]), self.order[q[best]]
         return dist, idx, len(best) == np.count_nonzero(low < np.inf)
@@ -303,7 +304,7 @@ class SortedCells:
         """(place, index) of every point at most ``r`` (per place, at most the side) from
         each place, ascending by place then index (``query_ball_point``)."""
         place, q, d2 = self._around(x, y)
-        near = np.flatnonzero(d2 <= r[place] * r[place])
+        near = (d2 <= r[place] * r[place]).nonzero()[0]
         place, i = place[near], self.order[q[near]]
         by = np.lexsort((i, place))
         return place[by], i[by]

@@ -16,6 +16,7 @@ fault, and the first "Report EMF" marks it reported.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -92,15 +93,16 @@ class LightningStrikes:
         self.on_strike(x, y)
 
     def danger(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Boolean per point: inside a zone where a strike is building."""
+        """Boolean per point: inside a zone where a strike is building.
+
+        Every point against every zone (a few build up at a time), with the test a k-d
+        tree query makes: squared distance below the square of the strict bound."""
         if not self.zones or not len(x):
             return np.zeros(len(x), bool)
-        zones = np.array([(zx, zy) for zx, zy, _ in self.zones])
-        d, _ = cKDTree(zones).query(
-            np.column_stack([x, y]),
-            distance_upper_bound=np.nextafter(self.cfg.danger_radius, np.inf),
-        )
-        return np.isfinite(d)
+        zones = np.array(self.zones)  # (x, y, time it lands) per zone
+        dx, dy = x[:, None] - zones[:, 0], y[:, None] - zones[:, 1]
+        bound = math.nextafter(self.cfg.danger_radius, math.inf)
+        return (dx * dx + dy * dy < bound * bound).any(axis=1)
 
 
 class EmfFaults:
