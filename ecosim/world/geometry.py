@@ -45,6 +45,7 @@ class TowerCells:
         self.inv = 1.0 / self.r
         # cells reach two beyond every tower: a point off them is out of every tower's
         # reach, and whatever cell its key names, its distance to the cell's tower says so
+        # (as for a point in a cell within r of no tower)
         self.x0, self.y0 = float(tx.min()) - 2 * self.r, float(ty.min()) - 2 * self.r
         self.nx = int((float(tx.max()) + 2 * self.r - self.x0) * self.inv) + 1
         self.ny = int((float(ty.max()) + 2 * self.r - self.y0) * self.inv) + 1
@@ -63,6 +64,7 @@ class TowerCells:
         # whose tower is n, the tree's "none"
         self.keys = np.append(keys, np.iinfo(np.int64).max)
         self.tower = np.append(np.where(count == 1, tower[first], _SEVERAL), self.n)
+        self.several = bool((count > 1).any())  # else no point ever asks the tree
         # the feet, and one far away read for "none" (n) and "several" (-1)
         self.fx, self.fy = np.append(tx, np.inf), np.append(ty, np.inf)
         self.bound = np.nextafter(self.r, np.inf)  # the tree's strict bound
@@ -76,14 +78,15 @@ class TowerCells:
         as ``tree.query(points, distance_upper_bound=nextafter(r, inf))``."""
         ix, iy = self._cell(x, y)
         key = iy * self.nx + ix
-        at = np.searchsorted(self.keys, key)
-        j = np.where(self.keys[at] == key, self.tower[at], self.n)
+        # a point's cell, or when no tower is within r of its cell the next one listed,
+        # whose tower (if any) is then out of the point's reach, as its distance says;
+        # the method, as numpy's function adds a dispatch
+        j = self.tower[self.keys.searchsorted(key)]
         dx, dy = self.fx[j] - x, self.fy[j] - y
         d2 = dx * dx + dy * dy
         inside = d2 < self.bound * self.bound  # the tree's test, on squared distances
         d, i = np.where(inside, np.sqrt(d2), np.inf), np.where(inside, j, self.n)
-        several = np.flatnonzero(j == _SEVERAL)
-        if len(several):
+        if self.several and len(several := (j == _SEVERAL).nonzero()[0]):
             d[several], i[several] = self.tree.query(
                 np.column_stack([x[several], y[several]]), distance_upper_bound=self.bound
             )

@@ -158,14 +158,20 @@ class EmfFaults:
         )
 
     def detect(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Index of an unreported fault within range of each point, or -1."""
+        """Index of an unreported fault within range of each point (the nearest, as a k-d
+        tree names it), or -1."""
         out = np.full(len(x), -1, np.int64)
-        open_ = np.flatnonzero(~self.reported)
+        open_ = (~self.reported).nonzero()[0]
         if not len(open_) or not len(x):
             return out
+        bound = math.nextafter(self.cfg.detect_range, math.inf)
+        if len(open_) == 1:  # the usual case: no tree for one fault, the same test
+            f = open_[0]
+            dx, dy = x - self.x[f], y - self.y[f]
+            out[dx * dx + dy * dy < bound * bound] = f
+            return out
         d, j = cKDTree(np.column_stack([self.x[open_], self.y[open_]])).query(
-            np.column_stack([x, y]),
-            distance_upper_bound=np.nextafter(self.cfg.detect_range, np.inf),
+            np.column_stack([x, y]), distance_upper_bound=bound
         )
         hit = np.isfinite(d)
         out[hit] = open_[j[hit]]
