@@ -37,7 +37,7 @@ TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 _THREE = np.arange(3)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
-_WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
+_WEST = np.array([[-_ROW - 1], [-1], [_ROW - 1]])  # the west cells of the rows below, at, above
 
 
 def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -273,11 +273,12 @@ class SortedCells:
 
     def _around(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(place, point in sorted order, squared distance) for every point in the nine
-        cells around each place, by place."""
-        west = self._key(x, y)[:, None] + _WEST
+        cells around each place, by row (below, at, above) then place.  Laid out (3, m), so
+        that numpy's inner loops run along the m places."""
+        west = _WEST + self._key(x, y)
         lo = self.keys.searchsorted(west)  # the methods: numpy's functions add a dispatch
         which, q = _ranges(lo.ravel(), (self.keys.searchsorted(west + 3) - lo).ravel())
-        place = which // 3
+        place = which % len(x)
         dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
         return place, q, dx * dx + dy * dy
 
@@ -287,18 +288,14 @@ class SortedCells:
         """(distance, index) of the nearest point closer than ``bound`` to each place (inf/n
         beyond it) and whether that is the tree's answer (False when two points are exactly
         as near: a tree breaks the tie by its layout)."""
-        dist, idx = np.full(len(x), np.inf), np.full(len(x), self.n, np.int64)
         place, q, d2 = self._around(x, y)
-        inside = (d2 < bound * bound).nonzero()[0]
-        if not len(inside):
-            return dist, idx, True
-        place, q, d2 = place[inside], q[inside], d2[inside]
-        low = np.full(len(x), np.inf)
+        low = np.full(len(x), np.inf)  # each place's least squared distance closer than bound
         np.minimum.at(low, place, d2)
+        low[low >= bound * bound] = np.inf
         best = (d2 == low[place]).nonzero()[0]
-        at = place[best]
-        dist[at], idx[at] = np.sqrt(d2[best]), self.order[q[best]]
-        return dist, idx, len(best) == np.count_nonzero(low < np.inf)
+        idx = np.full(len(x), self.n, np.int64)
+        idx[place[best]] = self.order[q[best]]
+        return np.sqrt(low), idx, len(best) == np.count_nonzero(low < np.inf)
 
     def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(place, index) of every point at most ``r`` (per place, at most the side) from
