@@ -285,7 +285,8 @@ class Adversaries:
             killed = victims[self.rng.random(len(victims)) < self.kill_chance[a]]
             self.event_log.emit("attack", t, self.x[a], self.y[a], adversary=a,
                                 victims=len(victims), killed=len(killed))
-            self.bots.kill(killed, "adversary")
+            if len(killed):  # mostly none: kill_chance is small
+                self.bots.kill(killed, "adversary")
 
     def nearest(self, x: np.ndarray, y: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
         """(distance, index) of the nearest adversary to each point; inf/-1 beyond ``within``."""

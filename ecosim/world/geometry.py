@@ -140,6 +140,11 @@ class Geometry:
         # Global arc coordinate: lines laid end to end, so one searchsorted finds the wire.
         self._offset = np.concatenate(([0.0], np.cumsum(self.line_len + 1.0)))[:-1]
         self._garc = self.tarc + self._offset[self.tline]
+        # per wire (tower k to k + 1; lines have at least two towers): its last on each line,
+        # and its spans in arc and in x, y, z (the towers do not move)
+        self._last_wire = self.line_start + self.line_count - 2
+        self._span = np.diff(self._garc)
+        self._dx, self._dy, self._dz = np.diff(self.tx), np.diff(self.ty), np.diff(self.th)
         self.tree = cKDTree(np.column_stack([self.tx, self.ty])) if self.n_towers else None
         # the swarms ask for the nearest tower within the detect range every decision step
         self.cells = (TowerCells(self.tx, self.ty, world.tower_detect_range, self.tree)
@@ -150,15 +155,15 @@ class Geometry:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Coordinates of points ``arc`` metres along ``line`` (arrays of equal length)."""
         line = np.asarray(line, np.int64)
-        arc = np.clip(np.asarray(arc, float), 0.0, self.line_len[line])
+        arc = np.asarray(arc, float).clip(0.0, self.line_len[line])  # methods: no dispatch
         g = arc + self._offset[line]
-        seg = np.searchsorted(self._garc, g, side="right") - 1
-        seg = np.clip(seg, self.line_start[line], self.line_start[line] + self.line_count[line] - 2)
-        span = self._garc[seg + 1] - self._garc[seg]
+        seg = (self._garc.searchsorted(g, side="right") - 1).clip(
+            self.line_start[line], self._last_wire[line])
+        span = self._span[seg]
         f = np.where(span > 0, (g - self._garc[seg]) / np.where(span > 0, span, 1.0), 0.0)
-        x = self.tx[seg] + f * (self.tx[seg + 1] - self.tx[seg])
-        y = self.ty[seg] + f * (self.ty[seg + 1] - self.ty[seg])
-        z = self.th[seg] + f * (self.th[seg + 1] - self.th[seg])
+        x = self.tx[seg] + f * self._dx[seg]
+        y = self.ty[seg] + f * self._dy[seg]
+        z = self.th[seg] + f * self._dz[seg]
         return x, y, z
 
     def nearest_tower(
