@@ -145,6 +145,9 @@ class Geometry:
         self._last_wire = self.line_start + self.line_count - 2
         self._span = np.diff(self._garc)
         self._dx, self._dy, self._dz = np.diff(self.tx), np.diff(self.ty), np.diff(self.th)
+        # the total wire length, and where each line begins along all of them
+        self._total_len = self.line_len.sum()
+        self._line_begin = np.concatenate(([0.0], np.cumsum(self.line_len)))
         self.tree = cKDTree(np.column_stack([self.tx, self.ty])) if self.n_towers else None
         # the swarms ask for the nearest tower within the detect range every decision step
         self.cells = (TowerCells(self.tx, self.ty, world.tower_detect_range, self.tree)
@@ -203,10 +206,9 @@ class Geometry:
 
     def random_wire_points(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """``n`` points uniform over the total wire length: (line, arc)."""
-        total = self.line_len.sum()
-        u = rng.uniform(0.0, total, n)
-        cum = np.concatenate(([0.0], np.cumsum(self.line_len)))
-        line = np.clip(np.searchsorted(cum, u, side="right") - 1, 0, self.n_lines - 1)
+        u = rng.uniform(0.0, self._total_len, n)
+        cum = self._line_begin
+        line = (cum.searchsorted(u, side="right") - 1).clip(0, self.n_lines - 1)
         return line, u - cum[line]
 
     def clip_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
