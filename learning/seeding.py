@@ -234,6 +234,14 @@ class Children:
         seq = _Sibling(self.seq, k, self._states[row])
         return np.random.Generator(np.random.PCG64(seq))  # type: ignore[arg-type]  # any ISeedSequence
 
+    def take(self, n: int) -> list[np.random.Generator]:
+        """The generators of the next ``n`` children (:meth:`next` ``n`` times), the seeds
+        of those not yet worked out hashed in one block (a tick may form thousands)."""
+        k = self.k
+        if self.exact and k + n <= 1 << 32 and k - self._first + n > len(self._states):
+            self._first, self._states = k, self._block(k, max(n, self.BLOCK))
+        return [self.next() for _ in range(n)]
+
 
 def generator(seed: int | None) -> np.random.Generator:
     """The single stream of an owner that needs only one (``default_rng(seed)``).

@@ -93,19 +93,16 @@ class BatchedControllers(Controllers):
         if not self._batched:
             return super().deliver(events, on_episode)
         done: list[EpisodeRecord] = []
-        run: list[Transition] = []
+        run: list = []  # consecutive Transitions, or consecutive Formed: one call for them
         for ev in events:
             kind = type(ev)
-            if kind is Transition:
-                run.append(ev)
-                continue
-            if run:  # every step closed before this event is learned from first
-                self._observe(run)
+            if run and kind is not type(run[0]):  # every earlier event is handled first
+                self._run(run)
                 run = []
-            if kind is Transitions:
+            if kind is Transition or kind is Formed:
+                run.append(ev)
+            elif kind is Transitions:
                 self._observe_arrays(ev)
-            elif kind is Formed:
-                self._formed(ev)
             elif kind is Joined:
                 self._joined(ev)
             elif kind is Left:
@@ -116,18 +113,30 @@ class BatchedControllers(Controllers):
                 eth = self.population.end(list(self.slots.values()))
                 self._episode_ended(ev, [eth], done, on_episode)
         if run:
-            self._observe(run)
+            self._run(run)
         return done
 
-    def _formed(self, ev: Formed) -> None:
-        pop = self.population
-        sl = pop.alloc(self.children.next(), agent=ev.swarm, episode=self.episode)
-        knowledge = self._carried.get(ev.leader)
-        if knowledge is not None:
-            pop.load_knowledge(sl, knowledge)
-        self._bind(ev.swarm, sl)
-        for u in ev.members:
-            self._carried.pop(u, None)
+    def _run(self, run: list) -> None:
+        if type(run[0]) is Formed:
+            self._formed(run)
+        else:
+            self._observe(run)
+
+    def _formed(self, run: list[Formed]) -> None:
+        """Swarms formed one after another: a slot each (drawing from the next children, in
+        turn), whose learner starts from the knowledge its leader carries."""
+        pop, carried = self.population, self._carried
+        sids = [ev.swarm for ev in run]
+        slots = pop.alloc_many(self.children.take(len(run)), sids, episode=self.episode)
+        self._bind(sids, slots)
+        if not carried:  # nobody carries anything (as when the first swarms form)
+            return
+        for ev, sl in zip(run, slots, strict=True):
+            knowledge = carried.get(ev.leader)
+            if knowledge is not None:
+                pop.load_knowledge(sl, knowledge)
+            for u in ev.members:
+                carried.pop(u, None)
 
     def _joined(self, ev: Joined) -> None:
         carried = self._carried
@@ -149,13 +158,16 @@ class BatchedControllers(Controllers):
         if ev.absorbed_by is None and ev.members:
             self._carry(pop.knowledge(sl), ev.members)
 
-    def _bind(self, sid: int, sl: int) -> None:
-        self.slots[sid] = sl
-        if sid >= len(self._slot_of):
-            grown = np.full(max(2 * len(self._slot_of), sid + 1), -1, np.int64)
+    def _bind(self, sids: list[int], slots: list[int]) -> None:
+        self.slots.update(zip(sids, slots, strict=True))
+        n, top = len(self._slot_of), max(sids)
+        if top >= n:
+            while top >= n:
+                n = max(2 * n, top + 1)
+            grown = np.full(n, -1, np.int64)
             grown[: len(self._slot_of)] = self._slot_of
             self._slot_of = grown
-        self._slot_of[sid] = sl
+        self._slot_of[sids] = slots
 
     def _observe_arrays(self, tr: Transitions) -> None:
         pop = self.population

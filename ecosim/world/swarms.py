@@ -87,6 +87,23 @@ def _mean(v: np.ndarray) -> float:
     return float(np.add.reduce(v) / len(v))
 
 
+def _means(v: np.ndarray, start: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """:func:`_mean` of each run ``v[start : start + size]``.  numpy adds fewer than 8
+    numbers in order (more pairwise), so runs that short are summed a position at a time,
+    all together; longer ones one by one."""
+    out = np.empty(len(size))
+    short = np.flatnonzero(size < 8)
+    at, n = start[short], size[short]
+    acc = v[at]
+    for j in range(1, int(n.max(initial=1))):
+        more = np.flatnonzero(n > j)
+        acc[more] += v[at[more] + j]
+    out[short] = acc / n
+    for i in np.flatnonzero(size >= 8).tolist():
+        out[i] = _mean(v[start[i] : start[i] + size[i]])
+    return out
+
+
 class Swarm:
     """One swarm: members and leader (its step in flight is in ``World.inflight``)."""
 
@@ -300,13 +317,16 @@ class SwarmRegistry:
         lone = np.maximum.reduceat(self.bots.swarm[bots], lo) < 0  # after the splits
         forming = lone & (n_g >= rule.min_size) & (n_g <= rule.max_size)
         new = _NewSwarms(self, bots[np.repeat(forming, n_g)], n_g[forming], t)
-        k = 0
-        for f, a, z in zip(forming.tolist(), lo.tolist(), hi.tolist(), strict=True):
-            if f:
-                new.create(k)
-                k += 1
-            else:
-                self._settle(bots[a:z], t)
+        # runs of groups that form swarms alternate with runs of groups to settle
+        edge = (np.flatnonzero(np.diff(forming.astype(np.int8))) + 1).tolist()
+        lo_, hi_, k = lo.tolist(), hi.tolist(), 0
+        for a, z in zip([0, *edge], [*edge, len(forming)], strict=True):
+            if forming[a]:
+                new.create(k, k + z - a)
+                k += z - a
+                continue
+            for g in range(a, z):
+                self._settle(bots[lo_[g] : hi_[g]], t)
 
     def _split(self, sw: Swarm, idx: np.ndarray, lab: np.ndarray, t: float) -> None:
         pos = np.searchsorted(idx, sw.members)
@@ -364,22 +384,28 @@ class _NewSwarms:
         sids = np.arange(reg._next_id, reg._next_id + n)
         reg._next_id += n
         b.swarm[members] = np.repeat(sids, sizes)
+        self.sid_at, self.start_at, self.size = sids, start, sizes
         self.sids, self.leader = sids.tolist(), leader.tolist()
         self.start, self.end = start.tolist(), (start + sizes).tolist()
         self.uid = b.uid[members].tolist()
-        self.leader_uid = b.uid[leader]
+        self.leader_uid_at = b.uid[leader]
+        self.leader_uid = self.leader_uid_at.tolist()
         self.x, self.y = b.x[members], b.y[members]
 
-    def create(self, k: int) -> Swarm:
-        """Form the k-th new swarm; its learner starts from the leader's knowledge."""
+    def create(self, k0: int, k1: int) -> None:
+        """Form new swarms ``k0 .. k1 - 1`` (one event row for their ``swarm_formed``); each
+        learner starts from its leader's knowledge."""
         reg, t = self.reg, self.t
-        a, z, sid = self.start[k], self.end[k], self.sids[k]
-        sw = Swarm(sid, self.members[a:z], t, reg.inflight)
-        sw.leader = self.leader[k]
-        reg.events.append(Formed(sid, tuple(self.uid[a:z]), int(self.leader_uid[k]), t))
-        reg.swarms[sid] = sw
+        uid, swarms, events, inflight = self.uid, reg.swarms, reg.events, reg.inflight
+        for k in range(k0, k1):
+            a, z, sid = self.start[k], self.end[k], self.sids[k]
+            sw = Swarm(sid, self.members[a:z], t, inflight)
+            sw.leader = self.leader[k]
+            events.append(Formed(sid, tuple(uid[a:z]), self.leader_uid[k], t))
+            swarms[sid] = sw
         if reg.event_log.enabled:
-            reg.event_log.emit("swarm_formed", t, _mean(self.x[a:z]), _mean(self.y[a:z]),
-                               swarm=sid, size=z - a, leader=self.leader_uid[k])
-        reg.stats["swarms_formed"] += 1
-        return sw
+            at, size = self.start_at[k0:k1], self.size[k0:k1]
+            reg.event_log.emit("swarm_formed", t, _means(self.x, at, size),
+                               _means(self.y, at, size), swarm=self.sid_at[k0:k1], size=size,
+                               leader=self.leader_uid_at[k0:k1])
+        reg.stats["swarms_formed"] += k1 - k0

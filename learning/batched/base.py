@@ -102,9 +102,12 @@ class SlotUniforms:
         self.buf = np.concatenate([self.buf, np.zeros((cap - n, self.block))])
         self.pos = np.concatenate([self.pos, np.full(cap - n, self.block, np.int64)])
 
-    def set(self, slot: int, rng: np.random.Generator) -> None:
-        self.gens[slot] = rng
-        self.pos[slot] = self.block  # lazily: nothing is drawn until the slot needs it
+    def set(self, slots: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
+        """Slots ``slots`` draw from ``rngs`` (one each) from now on."""
+        gens = self.gens
+        for sl, rng in zip(slots.tolist(), rngs, strict=True):
+            gens[sl] = rng
+        self.pos[slots] = self.block  # lazily: nothing is drawn until the slot needs it
 
     def draw(self, slots: np.ndarray) -> np.ndarray:
         """One uniform for each of ``slots`` (distinct), the next of each slot's stream."""
@@ -342,27 +345,47 @@ class Population:
     def _grow_private(self, old: int, cap: int) -> None:
         """Subclasses: extend per-slot private arrays (not knowledge) to ``cap``."""
 
-    def _reset_private(self, slot: int) -> None:
-        """Subclasses: reset per-slot private state for a new controller."""
+    def _reset_private(self, slots: np.ndarray) -> None:
+        """Subclasses: reset per-slot private state for new controllers in ``slots``."""
 
     def alloc(self, rng: np.random.Generator, agent: Hashable = 0, episode: int = 0) -> int:
         """A slot for a new controller with initial knowledge, drawing from ``rng``."""
-        if not self._free:
-            self._grow(max(16, 2 * self.cap))
-        slot = self._free.pop()
+        return self.alloc_many([rng], [agent], episode)[0]
+
+    def alloc_many(self, rngs: Sequence[np.random.Generator], agents: Sequence[Hashable],
+                   episode: int = 0) -> list[int]:
+        """:meth:`alloc` for each of ``rngs`` and ``agents`` in turn (the same slots), set up
+        together: the swarms a tick forms."""
+        slots = self._take_free(len(rngs))
+        at = np.asarray(slots, np.int64)
         for f, (_spec, _dtype, init) in self.fields.items():
-            self.know[f][slot] = init
-        self.in_use[slot] = True
-        self.agent[slot] = agent
-        code = _int64_label(agent)
-        self._agent_is_int[slot] = code is not None
-        self._agent_int[slot] = 0 if code is None else code
-        self.episode[slot] = episode
-        self.count[slot] = 0
-        self.has_last[slot] = False
-        self.uniforms.set(slot, rng)
-        self._reset_private(slot)
-        return slot
+            self.know[f][at] = init
+        self.in_use[at] = True
+        codes = [_int64_label(a) for a in agents]
+        for sl, agent in zip(slots, agents, strict=True):
+            self.agent[sl] = agent
+        self._agent_is_int[at] = [c is not None for c in codes]
+        self._agent_int[at] = [0 if c is None else c for c in codes]
+        self.episode[at] = episode
+        self.count[at] = 0
+        self.has_last[at] = False
+        self.uniforms.set(at, rngs)
+        self._reset_private(at)
+        return slots
+
+    def _take_free(self, n: int) -> list[int]:
+        """The next ``n`` free slots, in the order ``n`` single allocations take them: the
+        free ones, then those of the capacity doubled (as often as needed) when none is."""
+        free = self._free
+        got = free[len(free) - min(n, len(free)):][::-1]
+        del free[len(free) - len(got):]
+        if len(got) < n:
+            cap = self.cap
+            while cap - self.cap < n - len(got):
+                cap = max(16, 2 * cap)
+            self._grow(cap)
+            return got + self._take_free(n - len(got))
+        return got
 
     def release(self, slot: int) -> None:
         """Give ``slot`` back (its steps must have been ended with :meth:`end`)."""
