@@ -251,6 +251,18 @@ def test_components_match_scipy():
         assert first.tolist() == [int(np.flatnonzero(lab2 == c)[0]) for c in range(k2)]
 
 
+def test_means_of_runs_are_each_runs_own_mean():
+    """The centres of swarms formed together are those each one's ``_mean`` gives, bit for
+    bit, for runs short (summed together) and long (one by one)."""
+    from ecosim.world.swarms import _mean, _means
+
+    rng = np.random.default_rng(5)
+    size = rng.integers(1, 12, 400)
+    v = rng.uniform(0, 1e4, size.sum()) ** rng.uniform(0.5, 1.5, size.sum())
+    start = np.cumsum(size) - size
+    assert _means(v, start, size).tolist() == [_mean(v[a : a + n]) for a, n in zip(start, size)]
+
+
 def test_lone_bot_searches_out_a_bot_in_range():
     """A lone bot heads for another bot it detects (min_size 3, so the pair is no swarm)."""
     sim = Simulation(

@@ -244,3 +244,20 @@ def test_many_slots_grow_and_reuse():
     assert sorted(set(eth["agent"].tolist())) == list(range(40))
     pop.release(slots[3])
     assert pop.alloc(np.random.default_rng(0)) == slots[3]
+
+
+@pytest.mark.parametrize("method", ["irc", "sarsa", "ac_td"])
+def test_alloc_many_takes_the_slots_single_allocs_take(method):
+    """A run of new controllers set up together gets the slots (and the capacity) one
+    ``alloc`` after another would, also when the capacity has to grow more than once, and
+    each slot draws from its own generator."""
+    one, many = (make_population(method, ACTION_SETS, capacity=2) for _ in range(2))
+    for pop in (one, many):
+        for sl in [pop.alloc(np.random.default_rng(9), agent=i) for i in range(3)][::2]:
+            pop.release(sl)  # two free slots below the top, as a run finds them
+    ref = [one.alloc(np.random.default_rng(i), agent=i, episode=4) for i in range(37)]
+    got = many.alloc_many([np.random.default_rng(i) for i in range(37)], list(range(37)), 4)
+    assert got == ref and many.cap == one.cap and many._free == one._free
+    sl = np.array(got)
+    assert many.uniforms.draw(sl).tolist() == one.uniforms.draw(sl).tolist()
+    assert (many.episode[sl] == 4).all() and [many.agent[x] for x in got] == list(range(37))

@@ -88,3 +88,11 @@ def test_copy_spawns_its_stream_and_leaves_the_originals_draws_alone():
     assert first.rng.bit_generator.seed_seq.spawn_key == (0,)
     assert second.rng.bit_generator.seed_seq.spawn_key == (1,)
     assert first.rng.random() != second.rng.random()
+
+
+def test_children_take_is_next_in_turn():
+    """``take(n)`` hands out the next n of ``next``'s generators, across block ends."""
+    one, many = (seeding.Children(np.random.SeedSequence(4)) for _ in range(2))
+    ref = [one.next().random() for _ in range(seeding.Children.BLOCK + 40)]
+    got = [g.random() for n in (5, seeding.Children.BLOCK + 30, 1, 4) for g in many.take(n)]
+    assert got == ref and many.k == one.k
