@@ -28,7 +28,7 @@ __all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index"
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
-GRID_MIN_POINTS = 1000
+GRID_MIN_POINTS = 500
 _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 #: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
 #: about half the time of the default and answers the same queries
@@ -61,6 +61,15 @@ def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return packed % n, packed // n
 
 
+def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(a, q)`` for ascending ``a`` and ``q``, as one stable merge of the two
+    (a stable argsort finds the two runs and merges them: a fraction of the cost of a binary
+    search per query).  Each query precedes the values equal to it, so before it are the
+    queries before it and the values of ``a`` less than it."""
+    order = np.argsort(np.concatenate((q, a)), kind="stable")
+    return np.flatnonzero(order < len(q)) - np.arange(len(q))
+
+
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
     """``idx`` (ascending by ``place``) as one array per place ``0 .. n-1``."""
     bounds = np.searchsorted(place, np.arange(n + 1)).tolist()
@@ -83,7 +92,7 @@ class CellGrid:
         self.side = float(side)
         self.inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
         if not n:
-            self.order = self.start = self.count = self.cell = np.zeros(0, np.int64)
+            self.order = self.start = self.count = self.sk = np.zeros(0, np.int64)
             self.keys = np.zeros(0, np.int64)
             self.nx, self.ny, self.x0, self.y0 = 3, 3, 0, 0
             self.xs = self.ys = np.zeros(0)
@@ -104,44 +113,24 @@ class CellGrid:
         self.keys = sk[first]  # occupied cells, ascending
         self.start = first  # where each occupied cell's points begin in ``order``
         self.count = np.diff(np.append(first, n))
-        # the occupied cell of every point, in sorted order
-        self.cell = np.repeat(np.arange(len(first)), self.count)
+        self.sk = sk  # the cell of every point, in sorted order
         self.xs, self.ys = x[order], y[order]
 
     def pairs(self, r: float) -> np.ndarray:
         """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
         if self.n < 2:
             return _NO_PAIRS
-        keys, start, count = self.keys, self.start, self.count
-        # the occupied cells next to each occupied cell, half the neighbourhood (each pair
-        # of cells once): the east one, then the three above (cells are sorted by row, so
-        # those are the next entries after the first occupied cell at or after north-west)
-        last = len(keys) - 1
-        cells = np.arange(len(keys))
-        east = np.minimum(cells + 1, last)
-        a = [np.flatnonzero(keys[east] == keys + 1)]
-        b = [a[0] + 1]
-        north_west = keys + (self.nx - 1)
-        # (3, cells), not (cells, 3): numpy's inner loops then run along the cells
-        at = np.searchsorted(keys, north_west) + _THREE[:, None]
-        c = np.minimum(at, last)
-        gap = keys[c] - north_west
-        ok = np.flatnonzero(((gap >= 0) & (gap <= 2) & (at <= last)).ravel())
-        a.append(ok % len(keys))
-        b.append(c.ravel()[ok])
-        a, b = np.concatenate(a), np.concatenate(b)
-        # the points of cell a, each against every point of cell b
-        pair, p = _ranges(start[a], count[a])
-        b = b[pair]
-        each, q = _ranges(start[b], count[b])
-        p = p[each]
-        # within a cell: each point against the ones after it
-        multi = np.flatnonzero(count > 1)
-        _, p_in = _ranges(start[multi], count[multi])
-        after = np.repeat(start[multi] + count[multi], count[multi]) - p_in - 1
-        each, q_in = _ranges(p_in + 1, after)
-        p_in = p_in[each]
-        p, q = np.concatenate((p, p_in)), np.concatenate((q, q_in))
+        n, sk = self.n, self.sk
+        # each point against half its neighbourhood (each pair of points once): the points
+        # after it to the end of the east cell, and those of the three cells above; cells
+        # are sorted by row, so both are runs of the sorted points
+        at = np.arange(n)
+        east_end = _searchsorted_merge(sk, sk + 2)
+        above = _searchsorted_merge(sk, sk + (self.nx - 1))
+        above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
+        which, q = _ranges(np.concatenate((at + 1, above)),
+                           np.concatenate((east_end - at - 1, above_end - above)))
+        p = which % n
         dx = self.xs[p] - self.xs[q]
         dy = self.ys[p] - self.ys[q]
         near = dx * dx + dy * dy <= r * r
@@ -217,7 +206,7 @@ class CellGrid:
             return dist, idx, True
         at_sorted = np.empty(self.n, np.int64)
         at_sorted[self.order] = np.arange(self.n)
-        row, q = self._around(self.keys[self.cell[at_sorted[points]]])
+        row, q = self._around(self.sk[at_sorted[points]])
         dx = self.x[points[row]] - self.xs[q]
         dy = self.y[points[row]] - self.ys[q]
         d2 = dx * dx + dy * dy
