@@ -33,7 +33,6 @@ high winds, dismount under lightning (``tables.AVOIDS``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from operator import attrgetter
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -48,12 +47,11 @@ from ecosim.world.climbs import Climbs
 from ecosim.world.geometry import Geometry, Towers
 from ecosim.world.hazards import EmfFaults, LightningStrikes
 from ecosim.world.records import NULL_LOG
-from ecosim.world.swarms import Swarm
+from ecosim.world.swarms import Swarm, gather
 from ecosim.world.weather import Weather
 
 __all__ = ["DecisionStep", "Perception", "Senses"]
 
-_MEMBERS, _LEADER = attrgetter("members"), attrgetter("leader")
 
 _ACTIVITY = np.full(13, IDLE, np.int8)
 _ACTIVITY[[T.SEARCH, T.UNDESIRABLE, T.FLEE]] = MOVE
@@ -158,16 +156,12 @@ class DecisionStep:
         p = Perception()
         p.swarms = swarms
         k = len(swarms)
-        members = list(map(_MEMBERS, swarms))  # map/attrgetter: no Python frame per swarm
-        sizes = np.fromiter(map(len, members), np.int64, k)
-        p.mem = np.concatenate(members) if k else np.zeros(0, np.int64)
-        p.seg = np.repeat(np.arange(k), sizes)
-        p.size = sizes
-        n = np.maximum(sizes, 1)
+        # members one swarm after another, from the registry's roster (no array per swarm)
+        p.mem, p.seg, p.size, p.leaders = gather(swarms)
+        n = np.maximum(p.size, 1)
         p.charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / n
         p.cx = np.bincount(p.seg, b.x[p.mem], minlength=k) / n
         p.cy = np.bincount(p.seg, b.y[p.mem], minlength=k) / n
-        p.leaders = np.fromiter(map(_LEADER, swarms), np.int64, k)
         p.mounted = b.support[p.leaders] == WIRE
         p.low = p.charge < cfg.low_charge_threshold
         p.lightning = w.lightning.danger(p.cx, p.cy)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index"]
+__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index", "ranges"]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
@@ -40,7 +40,7 @@ _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round 
 _WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
 
 
-def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(which range, value) for every value of the ranges ``[start, start + length)``."""
     which = np.repeat(np.arange(len(lengths)), lengths)
     offset = np.cumsum(lengths) - lengths
@@ -128,7 +128,7 @@ class CellGrid:
         east_end = _searchsorted_merge(sk, sk + 2)
         above = _searchsorted_merge(sk, sk + (self.nx - 1))
         above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
-        which, q = _ranges(np.concatenate((at + 1, above)),
+        which, q = ranges(np.concatenate((at + 1, above)),
                            np.concatenate((east_end - at - 1, above_end - above)))
         p = which % n
         dx = self.xs[p] - self.xs[q]
@@ -149,7 +149,7 @@ class CellGrid:
         c = np.minimum(at, last)
         gap = keys[c] - west[:, None, :]
         ok = (gap >= 0) & (gap <= 2) & (at <= last)
-        which, q = _ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
+        which, q = ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
         return which % m, q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -264,7 +264,7 @@ class SortedCells:
         cells around each place, by place."""
         west = self._key(x, y)[:, None] + _WEST
         lo = np.searchsorted(self.keys, west)
-        which, q = _ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
+        which, q = ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
         place = which // 3
         dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
         return place, q, dx * dx + dy * dy

@@ -30,16 +30,19 @@ Dead bots carry nothing, so they are left out of Left and Ended.
 from __future__ import annotations
 
 from collections.abc import Callable
+from operator import attrgetter
 
 import numpy as np
 
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
-from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index
+from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index, ranges
 from ecosim.world.records import NULL_LOG
 
-__all__ = ["Swarm", "SwarmRegistry"]
+__all__ = ["Roster", "Swarm", "SwarmRegistry", "gather"]
+
+_ID = attrgetter("id")
 
 
 
@@ -104,19 +107,97 @@ def _means(v: np.ndarray, start: np.ndarray, size: np.ndarray) -> np.ndarray:
     return out
 
 
+class Roster:
+    """Every swarm's members and leader by swarm id, the members in one flat array (each
+    swarm's a run, ascending, from ``start[sid]``, ``size[sid]`` long): those of a list of
+    swarms come out in a few array passes instead of one concatenation of their arrays.
+    A swarm's new members go at the end; the runs are packed again when the array is full.
+    """
+
+    def __init__(self) -> None:
+        self.flat = np.zeros(1024, np.int64)
+        self.end = 0  # where the next run goes
+        self.start = np.zeros(64, np.int64)
+        self.size = np.zeros(64, np.int64)
+        self.leader = np.full(64, -1, np.int64)
+
+    def fit(self, n_ids: int) -> None:
+        """Room for swarm ids below ``n_ids``."""
+        if n_ids > len(self.size):
+            add = max(n_ids, 2 * len(self.size)) - len(self.size)
+            self.start = np.append(self.start, np.zeros(add, np.int64))
+            self.size = np.append(self.size, np.zeros(add, np.int64))
+            self.leader = np.append(self.leader, np.full(add, -1, np.int64))
+
+    def put(self, sids: np.ndarray, members: np.ndarray, sizes: np.ndarray) -> None:
+        """Swarms ``sids`` have the members ``members`` (their runs one after another, of
+        ``sizes``)."""
+        self.fit(int(sids.max()) + 1)
+        self.size[sids] = 0  # the runs they had are dropped (packing leaves them out)
+        if self.end + len(members) > len(self.flat):
+            self._pack(len(members))
+        self.flat[self.end : self.end + len(members)] = members
+        self.start[sids] = self.end + np.cumsum(sizes) - sizes
+        self.size[sids] = sizes
+        self.end += len(members)
+
+    def drop(self, sid: int) -> None:
+        """Swarm ``sid`` is gone."""
+        self.size[sid] = 0
+        self.leader[sid] = -1
+
+    def _pack(self, room: int) -> None:
+        live = np.flatnonzero(self.size)
+        _, at = ranges(self.start[live], self.size[live])
+        kept = self.flat[at]
+        self.flat = np.zeros(max(len(self.flat), 2 * (len(kept) + room)), np.int64)
+        self.flat[: len(kept)] = kept
+        self.start[live] = np.cumsum(self.size[live]) - self.size[live]
+        self.end = len(kept)
+
+    def gather(self, sids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(members one swarm after another, the position in ``sids`` of each one's swarm,
+        each swarm's size, each swarm's leader) of swarms ``sids``."""
+        size = self.size[sids]
+        seg, at = ranges(self.start[sids], size)
+        return self.flat[at], seg, size, self.leader[sids]
+
+
 class Swarm:
-    """One swarm: members and leader (its step in flight is in ``World.inflight``)."""
+    """One swarm: members and leader (its step in flight is in ``World.inflight``), also
+    kept in its registry's :class:`Roster`."""
 
-    __slots__ = ("_inflight", "busy", "formed", "id", "leader", "members")
+    __slots__ = ("_inflight", "_leader", "_members", "_roster", "busy", "formed", "id")
 
-    def __init__(self, sid: int, members: np.ndarray, t: float,
+    def __init__(self, sid: int, members: np.ndarray, t: float, roster: Roster,
                  inflight: InFlight | None = None) -> None:
         self.id = sid
-        self.members = np.asarray(members, np.int64)
-        self.leader = -1
+        self._members = np.asarray(members, np.int64)
+        self._leader = -1
         self.busy = False
         self.formed = t
         self._inflight = inflight
+        self._roster = roster  # the registry writes its first members and leader there
+
+    @property
+    def members(self) -> np.ndarray:
+        """The member bots, ascending."""
+        return self._members
+
+    @members.setter
+    def members(self, m: np.ndarray) -> None:
+        self._members = m
+        self._roster.put(np.array([self.id]), m, np.array([len(m)]))
+
+    @property
+    def leader(self) -> int:
+        """The leader bot (-1 before the first election)."""
+        return self._leader
+
+    @leader.setter
+    def leader(self, bot: int) -> None:
+        self._leader = bot
+        self._roster.leader[self.id] = bot
 
     @property
     def step(self) -> Step | None:
@@ -125,6 +206,14 @@ class Swarm:
 
     def __repr__(self) -> str:
         return f"Swarm(id={self.id}, members={self.members.tolist()}, leader={self.leader})"
+
+
+def gather(swarms: list[Swarm]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Roster.gather` for swarms of one registry (in their order)."""
+    if not swarms:
+        return (np.zeros(0, np.int64),) * 4
+    sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
+    return swarms[0]._roster.gather(sids)
 
 
 class SwarmRegistry:
@@ -155,6 +244,7 @@ class SwarmRegistry:
         self.on_end = on_end
         #: every swarm's decision step in flight, by swarm id (the world fills it)
         self.inflight = InFlight()
+        self.roster = Roster()
         self.swarms: dict[int, Swarm] = {}
         self._next_id = 0
         self.stats = {
@@ -223,6 +313,7 @@ class SwarmRegistry:
                          **({"other": absorbed_by.id} if absorbed_by else {}))
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
+        self.roster.drop(sw.id)
         members = sw.members
         into = None if absorbed_by is None else absorbed_by.id
         self.events.append(Ended(sw.id, self._carriers(members), into, t))
@@ -385,6 +476,7 @@ class _NewSwarms:
         reg._next_id += n
         b.swarm[members] = np.repeat(sids, sizes)
         self.sid_at, self.start_at, self.size = sids, start, sizes
+        self.leader_at = leader
         self.sids, self.leader = sids.tolist(), leader.tolist()
         self.start, self.end = start.tolist(), (start + sizes).tolist()
         self.uid = b.uid[members].tolist()
@@ -396,16 +488,20 @@ class _NewSwarms:
         """Form new swarms ``k0 .. k1 - 1`` (one event row for their ``swarm_formed``); each
         learner starts from its leader's knowledge."""
         reg, t = self.reg, self.t
-        uid, swarms, events, inflight = self.uid, reg.swarms, reg.events, reg.inflight
+        uid, swarms, events, inflight, roster = (self.uid, reg.swarms, reg.events, reg.inflight,
+                                                 reg.roster)
         for k in range(k0, k1):
             a, z, sid = self.start[k], self.end[k], self.sids[k]
-            sw = Swarm(sid, self.members[a:z], t, inflight)
-            sw.leader = self.leader[k]
+            sw = Swarm(sid, self.members[a:z], t, roster, inflight)
+            sw._leader = self.leader[k]
             events.append(Formed(sid, tuple(uid[a:z]), self.leader_uid[k], t))
             swarms[sid] = sw
+        sids, size = self.sid_at[k0:k1], self.size[k0:k1]
+        roster.put(sids, self.members[self.start[k0] : self.end[k1 - 1]], size)
+        roster.leader[sids] = self.leader_at[k0:k1]
         if reg.event_log.enabled:
-            at, size = self.start_at[k0:k1], self.size[k0:k1]
+            at = self.start_at[k0:k1]
             reg.event_log.emit("swarm_formed", t, _means(self.x, at, size),
-                               _means(self.y, at, size), swarm=self.sid_at[k0:k1], size=size,
+                               _means(self.y, at, size), swarm=sids, size=size,
                                leader=self.leader_uid_at[k0:k1])
         reg.stats["swarms_formed"] += k1 - k0

@@ -312,3 +312,32 @@ def test_arrivals_grow_the_arrays_by_an_eighth_into_the_lowest_free_slots():
     assert b.add(2, 1.0).tolist() == [17, 18] and b.n == 20
     b.kill(np.array([3]), "test")
     assert b.add(1, 2.0).tolist() == [3] and b.uid[3] == 19
+
+
+def test_roster_gives_each_swarms_members_and_leader_through_packing():
+    """The roster's runs stay each swarm's members (in any order of swarms asked for) while
+    members change, swarms go and the flat array is packed and grown."""
+    from ecosim.world.swarms import Roster
+
+    rng = np.random.default_rng(2)
+    roster, ref = Roster(), {}
+    for _ in range(400):
+        sids = rng.choice(300, rng.integers(1, 6), replace=False)
+        for sid in sids.tolist():
+            if sid in ref and rng.random() < 0.3:
+                roster.drop(sid)
+                del ref[sid]
+        fresh = [s for s in sids.tolist() if s not in ref or rng.random() < 0.5]
+        if fresh:
+            members = [np.sort(rng.choice(10_000, rng.integers(1, 40), replace=False))
+                       for _ in fresh]
+            roster.put(np.array(fresh), np.concatenate(members), np.array(list(map(len, members))))
+            roster.leader[fresh] = [int(m[0]) for m in members]
+            ref.update(zip(fresh, members))
+        ask = rng.permutation(list(ref))
+        mem, seg, size, leader = roster.gather(ask)
+        want = [ref[s] for s in ask.tolist()]
+        assert mem.tolist() == np.concatenate(want).tolist()
+        assert seg.tolist() == np.repeat(np.arange(len(ask)), size).tolist()
+        assert size.tolist() == list(map(len, want)) and leader.tolist() == [w[0] for w in want]
+    assert len(roster.flat) > 1024  # it was packed and grown
