@@ -141,6 +141,17 @@ class Roster:
         self.size[sids] = sizes
         self.end += len(members)
 
+    def put_one(self, sid: int, members: np.ndarray) -> None:
+        """:meth:`put` for one swarm (a swarm's members changed)."""
+        n = len(members)
+        self.fit(sid + 1)
+        self.size[sid] = 0
+        if self.end + n > len(self.flat):
+            self._pack(n)
+        self.flat[self.end : self.end + n] = members
+        self.start[sid], self.size[sid] = self.end, n
+        self.end += n
+
     def drop(self, sid: int) -> None:
         """Swarm ``sid`` is gone."""
         self.size[sid] = 0
@@ -187,7 +198,7 @@ class Swarm:
     @members.setter
     def members(self, m: np.ndarray) -> None:
         self._members = m
-        self._roster.put(np.array([self.id]), m, np.array([len(m)]))
+        self._roster.put_one(self.id, m)
 
     @property
     def leader(self) -> int:
@@ -265,7 +276,9 @@ class SwarmRegistry:
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
         m, old, b = sw.members, sw.leader, self.bots
-        sw.leader = int(m[np.lexsort((m, b.born[m]))[0]])
+        # the earliest birth, the lowest index on a tie: members are ascending, and argmin
+        # names the first of the smallest
+        sw.leader = int(m[np.argmin(b.born[m])])
         if 0 <= old != sw.leader:
             self.event_log.emit("leader_change", self.event_log.now(), b.x[sw.leader],
                                 b.y[sw.leader], swarm=sw.id, leader=b.uid[sw.leader],
@@ -282,7 +295,7 @@ class SwarmRegistry:
         """Add bots to ``sw`` and re-elect; a newcomer that becomes leader brings its knowledge."""
         b = self.bots
         newcomers = np.asarray(newcomers, np.int64)
-        sw.members = np.union1d(sw.members, newcomers)
+        sw.members = np.sort(np.concatenate((sw.members, newcomers)))  # newcomers: not members
         b.swarm[newcomers] = sw.id
         leader = self.elect(sw)
         self.events.append(Joined(sw.id, self._uids(newcomers), int(b.uid[leader])))
@@ -294,7 +307,9 @@ class SwarmRegistry:
         leavers = np.asarray(leavers, np.int64)
         if not len(leavers):
             return
-        sw.members = np.setdiff1d(sw.members, leavers)
+        stay = np.ones(len(sw.members), bool)
+        stay[np.searchsorted(sw.members, leavers)] = False  # leavers: members (ascending)
+        sw.members = sw.members[stay]
         self.events.append(Left(sw.id, self._carriers(leavers)))
         b.swarm[leavers] = -1
         self.stats["members_left"] += len(leavers)
