@@ -50,15 +50,16 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndar
 def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(order, sorted keys): the points by cell key, ascending index within a cell.
 
-    ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key * n +
-    index`` when they fit in 63 bits (a stable argsort costs several times as much at
-    10,000 points)."""
+    ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key << b |
+    index`` (``b`` bits hold any index) when they fit in 63 bits (a stable argsort costs
+    several times as much at 10,000 points)."""
     n = len(key)
-    if (int(key.max()) + 1) * n > np.iinfo(np.int64).max:
+    bits = max(n - 1, 1).bit_length()
+    if int(key.max()) >= 1 << (63 - bits):
         order = np.argsort(key, kind="stable")
         return order, key[order]
-    packed = np.sort(key * n + np.arange(n))
-    return packed % n, packed // n
+    packed = np.sort((key << bits) | np.arange(n))
+    return packed & ((1 << bits) - 1), packed >> bits
 
 
 def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -130,7 +131,7 @@ class CellGrid:
         above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
         which, q = ranges(np.concatenate((at + 1, above)),
                            np.concatenate((east_end - at - 1, above_end - above)))
-        p = which % n
+        p = np.concatenate((at, at))[which]
         dx = self.xs[p] - self.xs[q]
         dy = self.ys[p] - self.ys[q]
         near = dx * dx + dy * dy <= r * r
