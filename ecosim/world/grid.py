@@ -35,7 +35,6 @@ _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
-_THREE = np.arange(3)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
 _WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
 
@@ -93,8 +92,7 @@ class CellGrid:
         self.side = float(side)
         self.inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
         if not n:
-            self.order = self.start = self.count = self.sk = np.zeros(0, np.int64)
-            self.keys = np.zeros(0, np.int64)
+            self.order = self.sk = np.zeros(0, np.int64)
             self.nx, self.ny, self.x0, self.y0 = 3, 3, 0, 0
             self.xs = self.ys = np.zeros(0)
             return
@@ -107,15 +105,10 @@ class CellGrid:
         nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
         self.ny = ny
         key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
-        order, sk = _by_cell(key)
-        first = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
         self.nx = nx
-        self.order = order  # points by cell (ascending index within a cell)
-        self.keys = sk[first]  # occupied cells, ascending
-        self.start = first  # where each occupied cell's points begin in ``order``
-        self.count = np.diff(np.append(first, n))
-        self.sk = sk  # the cell of every point, in sorted order
-        self.xs, self.ys = x[order], y[order]
+        # the points by cell (ascending index within a cell), and the cell of each
+        self.order, self.sk = _by_cell(key)
+        self.xs, self.ys = x[self.order], y[self.order]
 
     def pairs(self, r: float) -> np.ndarray:
         """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
@@ -140,18 +133,14 @@ class CellGrid:
 
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
-        ``cell_keys``: three rows of three consecutive cells, each row found from the
-        first occupied cell at or after its west end.  Laid out (3, 3, m), so that numpy's
-        inner loops run along the m places: rows come in no order, but each row's points
-        come by cell, as the callers' stable sorts by row expect."""
-        keys, last, m = self.keys, len(self.keys) - 1, len(cell_keys)
+        ``cell_keys``: three rows of three consecutive cells, each row a run of the sorted
+        points.  Laid out (3, m), so that numpy's inner loops run along the m places: rows
+        come in no order, but each row's points come by cell, as the callers' stable sorts
+        by row expect."""
         west = cell_keys + np.array([-self.nx - 1, -1, self.nx - 1])[:, None]  # (3, m)
-        at = np.searchsorted(keys, west)[:, None, :] + _THREE[:, None]  # (3, 3, m)
-        c = np.minimum(at, last)
-        gap = keys[c] - west[:, None, :]
-        ok = (gap >= 0) & (gap <= 2) & (at <= last)
-        which, q = ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
-        return which % m, q
+        lo = np.searchsorted(self.sk, west)
+        which, q = ranges(lo.ravel(), (np.searchsorted(self.sk, west + 3) - lo).ravel())
+        return which % len(cell_keys), q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose
