@@ -28,7 +28,8 @@ def replay(
         help="Write one self-contained HTML page (default: RUN_DIR/replay.html when no "
              "--video is given).")] = None,
     speed: Annotated[float, typer.Option(
-        help="Simulated seconds per second of video (> 0).")] = 10.0,
+        help="Simulated seconds per second of video, and the page's starting speed (> 0).")
+    ] = 10.0,
     start: Annotated[float | None, typer.Option(
         "--from", help="Start at this simulated time (s; default: the first sample).")] = None,
     stop: Annotated[float | None, typer.Option(
@@ -69,7 +70,7 @@ def replay(
         print(f"video: {video} ({n} frames, {n / fps:.1f} s at {fps:g} fps, "
               f"{speed:g} sim s per s)")
     if html is not None:
-        size = write_html(rec, html, start=lo, stop=hi)
+        size = write_html(rec, html, start=lo, stop=hi, speed=speed)
         print(f"page: {html} ({size / 1e6:.2f} MB; open it in a browser)")
     if summary is not None:
         print(f"summary: {write_summary(run_dir, summary)}")

@@ -64,8 +64,11 @@ def _png(img: np.ndarray) -> str:
 
 
 def page_data(records: RunRecords, *, start: float | None = None, stop: float | None = None,
-              max_rows: int = MAX_ROWS) -> dict[str, Any]:
-    """Everything the page's script reads, as a JSON-able dict."""
+              speed: float = 10.0, max_rows: int = MAX_ROWS) -> dict[str, Any]:
+    """Everything the page's script reads, as a JSON-able dict.
+
+    ``speed`` (simulated seconds per second) is the speed the page starts playing at.
+    """
     rec = records
     start = rec.start if start is None else float(start)
     stop = rec.end if stop is None else float(stop)
@@ -101,7 +104,7 @@ def page_data(records: RunRecords, *, start: float | None = None, stop: float | 
         "status": rec.status, "notes": rec.notes, "stride": stride,
         "view": {"scale": drawer.view.scale, "margin": drawer.view.margin, **FRAME},
         "style": STYLE, "actions": ACTION_NAMES,
-        "start": start, "stop": stop,
+        "start": start, "stop": stop, "speed": float(speed),
         "times": _b64(rec.times[keep].astype(np.float64)),
         "starts": _b64(starts),
         "cols": {

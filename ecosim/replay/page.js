@@ -78,7 +78,7 @@
     return out;
   }
 
-  const state = { t: D.start, playing: false, speed: 10, hover: -1, track: -1, frames: 0 };
+  const state = { t: D.start, playing: false, speed: D.speed, hover: -1, track: -1, frames: 0 };
   window.replay = { state, data: D, sampleAt, times, starts, cols: C, toPixel: (x, y) => [px(x), py(y)] };
 
   function symbol(c, r, sup, colour, filled) {
@@ -229,6 +229,9 @@
     if (C.swarm[i] >= 0) { state.track = C.swarm[i]; trackSel.value = String(C.swarm[i]); draw(state.t); }
   });
   trackSel.addEventListener("change", () => { state.track = Number(trackSel.value); draw(state.t); });
+  // The starting speed is the one asked for (`--speed`), added to the list if it is not on it.
+  if (![...speedSel.options].some((o) => Number(o.value) === D.speed)) speedSel.add(new Option(`${D.speed}x`, String(D.speed)));
+  speedSel.value = [...speedSel.options].find((o) => Number(o.value) === D.speed).value;
   speedSel.addEventListener("change", () => { state.speed = Number(speedSel.value); });
   slider.addEventListener("input", () => { seek(Number(slider.value)); });
   playBtn.addEventListener("click", () => {

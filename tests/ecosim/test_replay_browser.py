@@ -21,6 +21,8 @@ from ecosim.replay.style import swarm_colour
 
 pytestmark = pytest.mark.slow
 
+PAGE_SPEED = 20.0  # not one of the page's listed speeds (1, 5, 10, 30, 100)
+
 
 def _chromium() -> str:
     exe = os.environ.get("ECOSIM_CHROMIUM") or shutil.which("chromium") or (
@@ -46,7 +48,7 @@ def page(tmp_path_factory):
     root = tmp_path_factory.mktemp("browser")
     run = fx.write_run(root / "run")
     path = root / "replay.html"
-    write_html(load(run), path)
+    write_html(load(run), path, speed=PAGE_SPEED)
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, headless=True,
                                     args=["--no-sandbox", "--disable-gpu"])
@@ -71,6 +73,16 @@ def test_page_loads_without_errors_or_network(page) -> None:
     pg, errors = page
     assert errors == []
     assert pg.evaluate("window.replay.state.frames") >= 1
+
+
+def test_page_starts_at_the_speed_asked_for(page) -> None:
+    """``--speed`` sets the page's starting speed, added to the selector when it is not listed."""
+    pg, _ = page
+    assert pg.evaluate("window.replay.state.speed") == PAGE_SPEED
+    assert pg.input_value("#speed") == "20"
+    assert pg.locator("#speed option:checked").text_content() == "20x"
+    pg.select_option("#speed", "5")
+    assert pg.evaluate("window.replay.state.speed") == 5
 
 
 def test_play_advances_time_and_pause_stops_it(page) -> None:
