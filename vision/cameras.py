@@ -237,10 +237,12 @@ def open_camera(
     """Open the camera named by ``source`` (see :func:`parse_source`)."""
     kind, arg = parse_source(source)
     if kind == "synthetic":
+        if rng is None:  # an unseeded rig would make frames no seed can reproduce
+            raise TypeError("open_camera('synthetic') needs rng=, the rig's seeded generator")
         return SyntheticCamera(
             rig or RigSpec(),
             pan or (lambda t: 0.0),
-            rng=rng if rng is not None else np.random.default_rng(),
+            rng=rng,
             fps=fps,
             fail_after=fail_after,
         )

@@ -56,14 +56,13 @@ class Rig:
 
     Args:
         spec: the rig's geometry.
-        rng: draws the backdrop and the noise (the rig owns its generator).
+        rng: draws the backdrop and the noise (the rig owns its generator; there is no
+            unseeded default, so every rendered frame follows from a seed).
     """
 
-    def __init__(
-        self, spec: RigSpec | None = None, *, rng: np.random.Generator | None = None
-    ) -> None:
+    def __init__(self, spec: RigSpec | None = None, *, rng: np.random.Generator) -> None:
         self.spec = s = spec or RigSpec()
-        self.rng = rng if rng is not None else np.random.default_rng()
+        self.rng = rng
         self.ppd = s.width / s.fov_deg  # pixels per degree
         self._half_span = s.pan_range_deg + s.fov_deg / 2 + 2.0
         pano_w = int(math.ceil(2 * self._half_span * self.ppd)) + 2

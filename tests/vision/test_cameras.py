@@ -123,6 +123,12 @@ def test_synthetic_rig_is_reproducible() -> None:
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
+def test_synthetic_camera_needs_a_seeded_generator() -> None:
+    """No unseeded fallback: a synthetic camera without ``rng=`` is refused."""
+    with pytest.raises(TypeError, match=r"needs rng="):
+        open_camera("synthetic", rig=RigSpec(width=64, height=48))
+
+
 def test_synthetic_rig_pan_looks_like_camera_motion() -> None:
     """Half a degree of pan changes most of the high-contrast backdrop: camera moving."""
     rig = Rig(RigSpec(noise_sigma=2.0), rng=np.random.default_rng(7))
