@@ -30,16 +30,19 @@ Dead bots carry nothing, so they are left out of Left and Ended.
 from __future__ import annotations
 
 from collections.abc import Callable
+from operator import attrgetter
 
 import numpy as np
 
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
-from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index
+from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index, ranges
 from ecosim.world.records import NULL_LOG
 
-__all__ = ["Swarm", "SwarmRegistry"]
+__all__ = ["Roster", "Swarm", "SwarmRegistry", "gather"]
+
+_ID = attrgetter("id")
 
 
 
@@ -87,19 +90,125 @@ def _mean(v: np.ndarray) -> float:
     return float(np.add.reduce(v) / len(v))
 
 
+def _means(v: np.ndarray, start: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """:func:`_mean` of each run ``v[start : start + size]``.  numpy adds fewer than 8
+    numbers in order (more pairwise), so runs that short are summed a position at a time,
+    all together; longer ones one by one."""
+    out = np.empty(len(size))
+    short = np.flatnonzero(size < 8)
+    at, n = start[short], size[short]
+    acc = v[at]
+    for j in range(1, int(n.max(initial=1))):
+        more = np.flatnonzero(n > j)
+        acc[more] += v[at[more] + j]
+    out[short] = acc / n
+    for i in np.flatnonzero(size >= 8).tolist():
+        out[i] = _mean(v[start[i] : start[i] + size[i]])
+    return out
+
+
+class Roster:
+    """Every swarm's members and leader by swarm id, the members in one flat array (each
+    swarm's a run, ascending, from ``start[sid]``, ``size[sid]`` long): those of a list of
+    swarms come out in a few array passes instead of one concatenation of their arrays.
+    A swarm's new members go at the end; the runs are packed again when the array is full.
+    """
+
+    def __init__(self) -> None:
+        self.flat = np.zeros(1024, np.int64)
+        self.end = 0  # where the next run goes
+        self.start = np.zeros(64, np.int64)
+        self.size = np.zeros(64, np.int64)
+        self.leader = np.full(64, -1, np.int64)
+
+    def fit(self, n_ids: int) -> None:
+        """Room for swarm ids below ``n_ids``."""
+        if n_ids > len(self.size):
+            add = max(n_ids, 2 * len(self.size)) - len(self.size)
+            self.start = np.append(self.start, np.zeros(add, np.int64))
+            self.size = np.append(self.size, np.zeros(add, np.int64))
+            self.leader = np.append(self.leader, np.full(add, -1, np.int64))
+
+    def put(self, sids: np.ndarray, members: np.ndarray, sizes: np.ndarray) -> None:
+        """Swarms ``sids`` have the members ``members`` (their runs one after another, of
+        ``sizes``)."""
+        self.fit(int(sids.max()) + 1)
+        self.size[sids] = 0  # the runs they had are dropped (packing leaves them out)
+        if self.end + len(members) > len(self.flat):
+            self._pack(len(members))
+        self.flat[self.end : self.end + len(members)] = members
+        self.start[sids] = self.end + np.cumsum(sizes) - sizes
+        self.size[sids] = sizes
+        self.end += len(members)
+
+    def put_one(self, sid: int, members: np.ndarray) -> None:
+        """:meth:`put` for one swarm (a swarm's members changed)."""
+        n = len(members)
+        self.fit(sid + 1)
+        self.size[sid] = 0
+        if self.end + n > len(self.flat):
+            self._pack(n)
+        self.flat[self.end : self.end + n] = members
+        self.start[sid], self.size[sid] = self.end, n
+        self.end += n
+
+    def drop(self, sid: int) -> None:
+        """Swarm ``sid`` is gone."""
+        self.size[sid] = 0
+        self.leader[sid] = -1
+
+    def _pack(self, room: int) -> None:
+        live = np.flatnonzero(self.size)
+        _, at = ranges(self.start[live], self.size[live])
+        kept = self.flat[at]
+        self.flat = np.zeros(max(len(self.flat), 2 * (len(kept) + room)), np.int64)
+        self.flat[: len(kept)] = kept
+        self.start[live] = np.cumsum(self.size[live]) - self.size[live]
+        self.end = len(kept)
+
+    def gather(self, sids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(members one swarm after another, the position in ``sids`` of each one's swarm,
+        each swarm's size, each swarm's leader) of swarms ``sids``."""
+        size = self.size[sids]
+        seg, at = ranges(self.start[sids], size)
+        return self.flat[at], seg, size, self.leader[sids]
+
+
 class Swarm:
-    """One swarm: members and leader (its step in flight is in ``World.inflight``)."""
+    """One swarm: members and leader (its step in flight is in ``World.inflight``), also
+    kept in its registry's :class:`Roster`."""
 
-    __slots__ = ("_inflight", "busy", "formed", "id", "leader", "members")
+    __slots__ = ("_inflight", "_leader", "_members", "_roster", "busy", "formed", "id")
 
-    def __init__(self, sid: int, members: np.ndarray, t: float,
+    def __init__(self, sid: int, members: np.ndarray, t: float, roster: Roster,
                  inflight: InFlight | None = None) -> None:
         self.id = sid
-        self.members = np.asarray(members, np.int64)
-        self.leader = -1
+        self._members = np.asarray(members, np.int64)
+        self._leader = -1
         self.busy = False
         self.formed = t
         self._inflight = inflight
+        self._roster = roster  # the registry writes its first members and leader there
+
+    @property
+    def members(self) -> np.ndarray:
+        """The member bots, ascending."""
+        return self._members
+
+    @members.setter
+    def members(self, m: np.ndarray) -> None:
+        self._members = m
+        self._roster.put_one(self.id, m)
+
+    @property
+    def leader(self) -> int:
+        """The leader bot (-1 before the first election)."""
+        return self._leader
+
+    @leader.setter
+    def leader(self, bot: int) -> None:
+        self._leader = bot
+        self._roster.leader[self.id] = bot
 
     @property
     def step(self) -> Step | None:
@@ -108,6 +217,14 @@ class Swarm:
 
     def __repr__(self) -> str:
         return f"Swarm(id={self.id}, members={self.members.tolist()}, leader={self.leader})"
+
+
+def gather(swarms: list[Swarm]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Roster.gather` for swarms of one registry (in their order)."""
+    if not swarms:
+        return (np.zeros(0, np.int64),) * 4
+    sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
+    return swarms[0]._roster.gather(sids)
 
 
 class SwarmRegistry:
@@ -138,6 +255,7 @@ class SwarmRegistry:
         self.on_end = on_end
         #: every swarm's decision step in flight, by swarm id (the world fills it)
         self.inflight = InFlight()
+        self.roster = Roster()
         self.swarms: dict[int, Swarm] = {}
         self._next_id = 0
         self.stats = {
@@ -158,7 +276,9 @@ class SwarmRegistry:
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
         m, old, b = sw.members, sw.leader, self.bots
-        sw.leader = int(m[np.lexsort((m, b.born[m]))[0]])
+        # the earliest birth, the lowest index on a tie: members are ascending, and argmin
+        # names the first of the smallest
+        sw.leader = int(m[np.argmin(b.born[m])])
         if 0 <= old != sw.leader:
             self.event_log.emit("leader_change", self.event_log.now(), b.x[sw.leader],
                                 b.y[sw.leader], swarm=sw.id, leader=b.uid[sw.leader],
@@ -175,7 +295,7 @@ class SwarmRegistry:
         """Add bots to ``sw`` and re-elect; a newcomer that becomes leader brings its knowledge."""
         b = self.bots
         newcomers = np.asarray(newcomers, np.int64)
-        sw.members = np.union1d(sw.members, newcomers)
+        sw.members = np.sort(np.concatenate((sw.members, newcomers)))  # newcomers: not members
         b.swarm[newcomers] = sw.id
         leader = self.elect(sw)
         self.events.append(Joined(sw.id, self._uids(newcomers), int(b.uid[leader])))
@@ -187,7 +307,9 @@ class SwarmRegistry:
         leavers = np.asarray(leavers, np.int64)
         if not len(leavers):
             return
-        sw.members = np.setdiff1d(sw.members, leavers)
+        stay = np.ones(len(sw.members), bool)
+        stay[np.searchsorted(sw.members, leavers)] = False  # leavers: members (ascending)
+        sw.members = sw.members[stay]
         self.events.append(Left(sw.id, self._carriers(leavers)))
         b.swarm[leavers] = -1
         self.stats["members_left"] += len(leavers)
@@ -206,6 +328,7 @@ class SwarmRegistry:
                          **({"other": absorbed_by.id} if absorbed_by else {}))
         self.on_end(sw)
         self.swarms.pop(sw.id, None)
+        self.roster.drop(sw.id)
         members = sw.members
         into = None if absorbed_by is None else absorbed_by.id
         self.events.append(Ended(sw.id, self._carriers(members), into, t))
@@ -300,13 +423,16 @@ class SwarmRegistry:
         lone = np.maximum.reduceat(self.bots.swarm[bots], lo) < 0  # after the splits
         forming = lone & (n_g >= rule.min_size) & (n_g <= rule.max_size)
         new = _NewSwarms(self, bots[np.repeat(forming, n_g)], n_g[forming], t)
-        k = 0
-        for f, a, z in zip(forming.tolist(), lo.tolist(), hi.tolist(), strict=True):
-            if f:
-                new.create(k)
-                k += 1
-            else:
-                self._settle(bots[a:z], t)
+        # runs of groups that form swarms alternate with runs of groups to settle
+        edge = (np.flatnonzero(np.diff(forming.astype(np.int8))) + 1).tolist()
+        lo_, hi_, k = lo.tolist(), hi.tolist(), 0
+        for a, z in zip([0, *edge], [*edge, len(forming)], strict=True):
+            if forming[a]:
+                new.create(k, k + z - a)
+                k += z - a
+                continue
+            for g in range(a, z):
+                self._settle(bots[lo_[g] : hi_[g]], t)
 
     def _split(self, sw: Swarm, idx: np.ndarray, lab: np.ndarray, t: float) -> None:
         pos = np.searchsorted(idx, sw.members)
@@ -364,22 +490,33 @@ class _NewSwarms:
         sids = np.arange(reg._next_id, reg._next_id + n)
         reg._next_id += n
         b.swarm[members] = np.repeat(sids, sizes)
+        self.sid_at, self.start_at, self.size = sids, start, sizes
+        self.leader_at = leader
         self.sids, self.leader = sids.tolist(), leader.tolist()
         self.start, self.end = start.tolist(), (start + sizes).tolist()
         self.uid = b.uid[members].tolist()
-        self.leader_uid = b.uid[leader]
+        self.leader_uid_at = b.uid[leader]
+        self.leader_uid = self.leader_uid_at.tolist()
         self.x, self.y = b.x[members], b.y[members]
 
-    def create(self, k: int) -> Swarm:
-        """Form the k-th new swarm; its learner starts from the leader's knowledge."""
+    def create(self, k0: int, k1: int) -> None:
+        """Form new swarms ``k0 .. k1 - 1`` (one event row for their ``swarm_formed``); each
+        learner starts from its leader's knowledge."""
         reg, t = self.reg, self.t
-        a, z, sid = self.start[k], self.end[k], self.sids[k]
-        sw = Swarm(sid, self.members[a:z], t, reg.inflight)
-        sw.leader = self.leader[k]
-        reg.events.append(Formed(sid, tuple(self.uid[a:z]), int(self.leader_uid[k]), t))
-        reg.swarms[sid] = sw
+        uid, swarms, events, inflight, roster = (self.uid, reg.swarms, reg.events, reg.inflight,
+                                                 reg.roster)
+        for k in range(k0, k1):
+            a, z, sid = self.start[k], self.end[k], self.sids[k]
+            sw = Swarm(sid, self.members[a:z], t, roster, inflight)
+            sw._leader = self.leader[k]
+            events.append(Formed(sid, tuple(uid[a:z]), self.leader_uid[k], t))
+            swarms[sid] = sw
+        sids, size = self.sid_at[k0:k1], self.size[k0:k1]
+        roster.put(sids, self.members[self.start[k0] : self.end[k1 - 1]], size)
+        roster.leader[sids] = self.leader_at[k0:k1]
         if reg.event_log.enabled:
-            reg.event_log.emit("swarm_formed", t, _mean(self.x[a:z]), _mean(self.y[a:z]),
-                               swarm=sid, size=z - a, leader=self.leader_uid[k])
-        reg.stats["swarms_formed"] += 1
-        return sw
+            at = self.start_at[k0:k1]
+            reg.event_log.emit("swarm_formed", t, _means(self.x, at, size),
+                               _means(self.y, at, size), swarm=sids, size=size,
+                               leader=self.leader_uid_at[k0:k1])
+        reg.stats["swarms_formed"] += k1 - k0
