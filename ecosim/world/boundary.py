@@ -226,11 +226,12 @@ class InFlight:
     """The decision step in flight of every swarm, as arrays indexed by swarm id
     (``has[sid]``: swarm ``sid`` has a step awaiting its next state).
 
-    The integer fields are the rows of one array and the float fields those of another,
-    so that a tick opens (closes) all its steps with one scatter (gather) of each."""
+    One array per field: a tick opens (closes) its steps with one scatter (gather) of
+    each, which costs less than one over the rows of a 2-D array (numpy indexes a whole
+    row set through its general, slower path)."""
 
-    _INTS = ("s", "a", "pc", "leader", "size")
-    _FLOATS = ("r", "t", "charge")
+    _FIELDS = {"s": np.int64, "a": np.int64, "pc": np.int64, "leader": np.int64,
+               "size": np.int64, "r": np.float64, "t": np.float64, "charge": np.float64}
     s: np.ndarray
     a: np.ndarray
     pc: np.ndarray
@@ -242,32 +243,26 @@ class InFlight:
 
     def __init__(self) -> None:
         self.has = np.zeros(0, bool)
-        self._ints = np.zeros((len(self._INTS), 0), np.int64)
-        self._floats = np.zeros((len(self._FLOATS), 0))
-        self._rows()
-
-    def _rows(self) -> None:
-        """``self.s``, ``self.r``, ...: views of the rows."""
-        for names, rows in ((self._INTS, self._ints), (self._FLOATS, self._floats)):
-            for name, row in zip(names, rows, strict=True):
-                setattr(self, name, row)
+        for name, dtype in self._FIELDS.items():
+            setattr(self, name, np.zeros(0, dtype))
 
     def fit(self, n: int) -> None:
         """Room for swarm ids below ``n``."""
         if n <= len(self.has):
             return
         cap = max(n, 2 * len(self.has), 64)
-        grow = cap - len(self.has)
-        self.has = np.concatenate([self.has, np.zeros(grow, bool)])
-        self._ints = np.concatenate([self._ints, np.zeros((len(self._INTS), grow), np.int64)], 1)
-        self._floats = np.concatenate([self._floats, np.zeros((len(self._FLOATS), grow))], 1)
-        self._rows()
+        for name in ("has", *self._FIELDS):
+            old = getattr(self, name)
+            grown = np.zeros(cap, old.dtype)
+            grown[: len(old)] = old
+            setattr(self, name, grown)
 
     def open(self, ids, s, a, pc, t, leader, size, charge) -> None:
         """Steps start for swarms ``ids`` (reward 0 until the energy is spent)."""
         self.fit(int(ids.max()) + 1)
         self.has[ids] = True
-        self._ints[:, ids] = (s, a, pc, leader, size)
+        self.s[ids], self.a[ids], self.pc[ids] = s, a, pc
+        self.leader[ids], self.size[ids] = leader, size
         self.r[ids], self.t[ids], self.charge[ids] = 0.0, t, charge
 
     def step(self, sid: int) -> Step | None:
@@ -282,7 +277,6 @@ class InFlight:
     def close(self, ids: np.ndarray, s_next: np.ndarray) -> Transitions:
         """The steps of ``ids`` end in ``s_next``: one Transitions event."""
         self.has[ids] = False
-        s, a, pc, leader, size = self._ints[:, ids]
-        r, t, charge = self._floats[:, ids]
-        return Transitions(ids.copy(), s, a, r, np.asarray(s_next, np.int64).copy(), pc, t,
-                           leader, size, charge)
+        return Transitions(ids.copy(), self.s[ids], self.a[ids], self.r[ids],
+                           np.asarray(s_next, np.int64).copy(), self.pc[ids], self.t[ids],
+                           self.leader[ids], self.size[ids], self.charge[ids])
