@@ -297,7 +297,8 @@ class Population:
         for i, s in enumerate(self.states):
             self.act_idx[i, : len(self.action_sets[s])] = [aidx[a] for a in self.action_sets[s]]
         self.valid = self.act_idx >= 0
-        self.valid_t = np.ascontiguousarray(self.valid.T)  # [k, s]: a row per position
+        # [k, s]: a row per position, 0 in A(s) and -inf outside (a softmax weighs it 0)
+        self.outside_t = np.ascontiguousarray(np.where(self.valid.T, 0.0, -np.inf))
         self.state_labels = _label_array(self.states)
         self.action_labels = _label_array(actions)
         self.act_labels = self.action_labels[np.maximum(self.act_idx, 0)]
@@ -387,6 +388,12 @@ class Population:
             a = self.know[f]
             a[dst] = a[src]
 
+    def rows(self, field: str, slots: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``know[field][slots, s]`` for a state table (rows over its positions k), taken as
+        rows of the flattened table (cheaper than numpy's indexing by two arrays)."""
+        table = self.know[field]
+        return table.reshape(-1, self.K).take(slots * (self.S + 1) + s, axis=0)
+
     def view(self, slot: int) -> SlotView:
         """What ``slot`` knows, read and written by labels: ``view.p[(s, a)]``, ``view.V[s]``."""
         return SlotView(self, slot)
@@ -414,7 +421,7 @@ class Population:
         if self._lut is not None:
             arr = np.asarray(states)
             if arr.dtype.kind in "iu":  # _lut[0] and _lut[-1]: below and above the labels
-                return np.take(self._lut, arr + 1, mode="clip")
+                return self._lut.take(arr + 1, mode="clip")
         return np.fromiter((self._sidx.get(s, self.S) for s in states), np.int64)
 
     def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:

@@ -17,28 +17,32 @@ from learning.policies import sample_softmax
 __all__ = ["ACPopulation", "ACRCPopulation", "IRCPopulation", "RCRCPopulation"]
 
 
-def softmax_draw(prefs: np.ndarray, valid_t: np.ndarray, n: np.ndarray, u: np.ndarray):
+def softmax_draw(prefs: np.ndarray, outside_t: np.ndarray, n: np.ndarray, u: np.ndarray):
     """Index drawn from the Eq. 24 softmax of each row of ``prefs`` (``sample_softmax``).
 
-    Positions outside A(s) (``~valid_t``, one column per row of ``prefs``) weigh 0; the
-    cumulative sum runs left to right as the reference loop does; a uniform above the total
-    (rounding) takes the last action.  The result is the reference's index exactly
-    (near-boundary rows are redone with it).  The work is laid out one row per action
-    position: every step is then one operation over all the swarms (reducing each short
-    row of ``prefs`` on its own costs far more).
+    Positions outside A(s) (``outside_t`` -inf there, 0 in A(s), one column per row of
+    ``prefs``) weigh 0; the cumulative sum runs left to right as the reference loop does; a
+    uniform above the total (rounding) takes the last action.  The result is the
+    reference's index exactly (near-boundary rows are redone with it).  The work is laid
+    out one row per action position: every step is then one operation over all the swarms
+    (reducing each short row of ``prefs`` on its own costs far more).
     """
-    x = np.where(valid_t, prefs.T, -np.inf)
-    c = np.exp(x - x.max(axis=0))  # Eq. 24, shifted by max p
-    for j in range(1, len(c)):  # the cumulative sum, left to right
-        c[j] += c[j - 1]
+    c = np.add(prefs.T, outside_t, order="C")  # p, or -inf outside A(s)
+    c -= c.max(axis=0)
+    np.exp(c, out=c)  # Eq. 24, shifted by max p
+    # the cumulative sum, left to right: each position is added to the sum before it, one
+    # addition per element, as in the reference loop
+    np.cumsum(c, axis=0, out=c)
     total = c[-1]
     target = u * total
     i = np.minimum((c <= target).sum(axis=0), n - 1)
     # numpy's exp may differ from math.exp in the last bit: where the draw lies that close
     # to a boundary, redo the row exactly as the reference does (math.exp, same loop)
-    near = (np.abs(c - target) <= 1e-12 * total).any(axis=0)
-    for j in np.flatnonzero(near).tolist():
-        i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
+    c -= target
+    near = np.abs(c, out=c) <= 1e-12 * total
+    if near.any():
+        for j in np.flatnonzero(near.any(axis=0)).tolist():
+            i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
     return i
 
 
@@ -50,8 +54,9 @@ class _Preference(Population):
     def act(self, slots: np.ndarray, s: np.ndarray) -> np.ndarray:
         slots = np.asarray(slots, np.int64)
         s = np.asarray(s, np.int64)
-        prefs = self.know["p"][slots, s]
-        k = softmax_draw(prefs, self.valid_t[:, s], self.n_act[s], self.uniforms.draw(slots))
+        prefs = self.rows("p", slots, s)
+        k = softmax_draw(prefs, self.outside_t.take(s, axis=1), self.n_act[s],
+                         self.uniforms.draw(slots))
         self.last_s[slots] = s
         self.last_k[slots] = k
         self.last_vals[slots] = prefs
@@ -61,7 +66,7 @@ class _Preference(Population):
     def _observe(self, slots, r, s_next, pc, t, extra) -> None:
         s = self.last_s[slots]
         k = self.last_k[slots]
-        vals = self.last_vals[slots]
+        vals = self.last_vals.take(slots, axis=0)
         rows = np.arange(len(slots))
         new_p, r_ref = self._update(slots, s, k, r, s_next, vals[rows, k])
         self.know["p"][slots, s, k] = new_p
