@@ -235,7 +235,7 @@ class DecisionStep:
         if len(rep):
             w.emf.report(p.emf[rep], by=np.array([p.swarms[i].id for i in rep.tolist()]))
             effective[rep] = True
-        due = np.flatnonzero(needs)
+        due = needs.nonzero()[0]
         self._ground(p, acts, sw, mem, due)
         self._wire(p, acts, sw[_W_SEARCH], mem[_W_SEARCH], needs, due)
         # mount / dismount start a climb; the swarm is busy until it ends.  A mount
@@ -329,10 +329,12 @@ def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
     if len(x) * len(tx) <= _ALL_PAIRS:
         dx = tx - x[:, None]
         dy = ty - y[:, None]
-        d2 = dx * dx + dy * dy
+        dx *= dx
+        dy *= dy
+        d2 = np.add(dx, dy, out=dx)
         j = d2.argmin(axis=1)
-        best = d2[np.arange(len(x)), j]
-        if ((d2 == best[:, None]).sum(axis=1) == 1).all():
+        best = d2.min(axis=1)
+        if np.count_nonzero(d2 == best[:, None]) == len(x):  # one nearest in every row
             return np.sqrt(best), j
     else:
         tree = cKDTree(np.column_stack([tx, ty]), balanced_tree=False, compact_nodes=False)
@@ -360,10 +362,10 @@ class _Groups:
 
     def __getitem__(self, c: int) -> np.ndarray:
         if self.order is None:
-            return np.flatnonzero(self.codes == c)
+            return (self.codes == c).nonzero()[0]
         return self.order[self.bounds[c] : self.bounds[c + 1]]
 
     def union(self, c0: int, c1: int) -> np.ndarray:
         if self.order is None:
-            return np.flatnonzero((self.codes >= c0) & (self.codes <= c1))
+            return ((self.codes >= c0) & (self.codes <= c1)).nonzero()[0]
         return self.order[self.bounds[c0] : self.bounds[c1 + 1]]

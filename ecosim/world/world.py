@@ -303,10 +303,11 @@ class World:
         ids = np.fromiter(map(_ID, deciding), np.int64, len(deciding))
         self.inflight.fit(int(ids.max()) + 1)
         closing = self.inflight.has[ids]
-        self._count(ids[closing])
+        shut = ids[closing]
+        self._count(shut)
         p = self.decisions.perceive(deciding, t)
-        if closing.any():
-            self._close(ids[closing], p.s[closing])
+        if len(shut):
+            self._close(shut, p.s[closing])
         self._perceived = p
         self._resume = simpy.Event(self.env)
         self._asked = Batch(
@@ -315,7 +316,7 @@ class World:
             ids,
             p.s,
             p.pc,
-            ACTION_MASKS[p.s],
+            ACTION_MASKS.take(p.s, axis=0),  # rows by take: cheaper than by indexing
             p.size,
             p.charge,
         )
@@ -329,7 +330,7 @@ class World:
         self.sampler.decided(self._asked.swarms, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
-        self.counters["time_in_danger"] += float(IS_DANGER[p.pc].sum()) * dt
+        self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER[p.pc]) * dt
         # energy is spent before the rewards: they use the charge after the step
         b.energy(dt, self.weather.irradiance(t), t)
         r = self.decisions.rewards(p, acts, effective)
@@ -340,7 +341,9 @@ class World:
     def _count(self, ids: np.ndarray) -> None:
         """The steps in flight of swarms ``ids`` are observed: count them (in order)."""
         if len(ids):  # added one by one, in order (a cumulative sum is sequential)
-            self._ep_reward = float(np.cumsum(np.append(self._ep_reward, self.inflight.r[ids]))[-1])
+            r = self.inflight.r[ids]
+            r[0] += self._ep_reward
+            self._ep_reward = float(r.cumsum()[-1])
         self._ep_steps += len(ids)
 
     def _close(self, ids: np.ndarray, s_next: np.ndarray) -> None:
