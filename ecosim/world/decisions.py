@@ -204,16 +204,17 @@ class DecisionStep:
         w, dt = self.parts, self.dt
         b, g = w.bots, w.geometry
         # one grouping of the swarms and of their members by their part in the effects
-        # (instead of a mask and its indices per effect)
+        # (instead of a mask and its indices per effect); the members of a part are
+        # looked up only when some swarm plays it (most ticks: the ground crawl alone)
         role = _ROLE[p.mounted.view(np.uint8), acts]
         sw = _Groups(role, _N_ROLES)
-        mem = _Groups(_MEMBER_ROLE[role[p.seg], b.support[p.mem]], _N_ROLES)
+        mem = _Groups(_MEMBER_ROLE[role[p.seg], b.support[p.mem]], _N_ROLES, sort=False)
         b.activity[p.mem] = _ACTIVITY[acts][p.seg]
         # avoid-hazard actions are effective in the danger they avoid
         effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
         for until, role_ in ((b.hidden_until, _HIDE), (b.shelter_until, _SHELTER)):
-            if len(members := mem[role_]):
+            if len(sw[role_]) and len(members := mem[role_]):
                 until[p.mem[members]] = t + dt
         needs = w.towers.needs(t) if g.n_towers else np.zeros(0, bool)
         # inspect: on the wire at a tower needing it (first swarm to a tower counts)
@@ -237,7 +238,7 @@ class DecisionStep:
             effective[rep] = True
         due = needs.nonzero()[0]
         self._ground(p, acts, sw, mem, due)
-        self._wire(p, acts, sw[_W_SEARCH], mem[_W_SEARCH], needs, due)
+        self._wire(p, acts, sw[_W_SEARCH], mem, needs, due)
         # mount / dismount start a climb; the swarm is busy until it ends.  A mount
         # succeeds when the climb can start: a tower detected and no high winds (nobody
         # climbs a tower in a gale; the winds would knock the bots off the wire at the top)
@@ -293,10 +294,11 @@ class DecisionStep:
         ux[search], uy[search] = dx / d, dy / d
 
     def _wire(self, p: Perception, acts: np.ndarray, wire_search: np.ndarray,
-              movers: np.ndarray, needs: np.ndarray, due: np.ndarray) -> None:
+              mem: _Groups, needs: np.ndarray, due: np.ndarray) -> None:
         """Search along the wire: toward the nearest due tower on the line, else ahead."""
         if not len(wire_search):
             return
+        movers = mem[_W_SEARCH]
         b, g = self.parts.bots, self.parts.geometry
         lead = p.leaders[wire_search]
         line, arc = b.line[lead], b.arc[lead]
@@ -348,15 +350,16 @@ class _Groups:
     """Indices ``0..n-1`` grouped by a small code: ``groups[c]`` lists those of code ``c``
     in increasing order; ``groups.union(c0, c1)`` those of codes ``c0..c1`` (in any order).
 
-    A short array is sorted once by code (numpy's radix sort); a long one is scanned once
-    per group asked for (sorting it costs more)."""
+    A short array is sorted once by code (numpy's radix sort); a long one, or one asked
+    for few groups (``sort=False``), is scanned once per group asked for (sorting it
+    costs more)."""
 
     __slots__ = ("bounds", "codes", "order")
 
-    def __init__(self, codes: np.ndarray, n_codes: int) -> None:
+    def __init__(self, codes: np.ndarray, n_codes: int, *, sort: bool = True) -> None:
         self.codes = codes
         self.order = None
-        if len(codes) <= _SORT_MAX:
+        if sort and len(codes) <= _SORT_MAX:
             self.order = np.argsort(codes, kind="stable")
             self.bounds = [0, *np.bincount(codes, minlength=n_codes).cumsum().tolist()]
 
