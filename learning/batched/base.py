@@ -586,22 +586,22 @@ class Population:
         tmp.start(5 * 8 * total)
         out.start((11 + len(self._steps.extra_names)) * 8 * total + 8 * 16)
         rep, kpos = _row_positions(n_per, starts, total, tmp)
-        g = np.take(rows, rep, out=tmp.take(total, np.int64))  # its row in the step buffer
+        g = _take(rows, rep, tmp.take(total, np.int64))  # its row in the step buffer
         flat = tmp.take(total, np.int64)  # (step row, k) and (state, k) as flat indices
         K = self.K
 
         def gather(src: np.ndarray, idx: np.ndarray) -> np.ndarray:
             if src.dtype.kind == "O":
                 return src[idx]
-            return np.take(src, idx, out=out.take(total, src.dtype))
+            return _take(src, idx, out.take(total, src.dtype))
 
         np.add(np.multiply(g, K, out=flat), kpos, out=flat)
         p = gather(c["vals"].reshape(-1), flat)
-        s_rep = np.take(s, rep, out=tmp.take(total, np.int64))
+        s_rep = _take(s, rep, tmp.take(total, np.int64))
         np.add(np.multiply(s_rep, K, out=flat), kpos, out=flat)
         a = gather(self.act_labels.reshape(-1), flat)
         slot = c["slot"][rows]
-        slot_rep = np.take(slot, rep, out=flat)
+        slot_rep = _take(slot, rep, flat)
         chosen = starts + c["k"][rows]
         r = out.take(total, np.float64)
         r[:] = 0.0
@@ -698,6 +698,13 @@ class _TableView:
             return self[key]
         except KeyError:
             return default
+
+
+def _take(src: np.ndarray, idx: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``src[idx]`` into ``out``.  The indices are in range: mode "wrap" changes nothing but
+    spares the copy of ``out`` that numpy's default mode makes (to leave it untouched should
+    an index be out of range), which doubles the cost of the gather."""
+    return np.take(src, idx, out=out, mode="wrap")
 
 
 def _row_positions(n_per: np.ndarray, starts: np.ndarray, total: int,
