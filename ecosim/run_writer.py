@@ -67,6 +67,7 @@ import sys
 import time
 import traceback
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import wait as wait_all
 from pathlib import Path
 from typing import Any
 
@@ -482,25 +483,28 @@ class _EpisodeFiles:
         self.pending: list[tuple[int, Path, Path]] = []  # (open fd, temporary, final)
         self._since = 0.0  # monotonic time the oldest pending file was written
         self._schema: pa.Schema | None = None  # of the last table (run columns included)
+        self._pool: ThreadPoolExecutor | None = None  # the fsync threads, kept for the run
         self._run: dict[str, pa.Array] = {}  # the run columns, sliced to each episode
         self._key: dict[str, Any] = {}  # the run values they hold
+        self._held = 0  # rows of the run columns held
+        self._columns: tuple[list[str], list[pa.DataType]] = ([], [])  # the ethogram's own
 
     # -- tables --------------------------------------------------------------------------
     def table(self, episode: int, payload: dict | pa.Table,
               metadata: dict[str, Any]) -> pa.Table:
         """The episode's table as :func:`learning.records.write_ethogram` writes it."""
         n = len(next(iter(payload.values()))) if isinstance(payload, dict) and payload else 0
+        md = json_metadata(ethogram_file_metadata(episode, metadata))
         if n:  # numpy columns: the cached schema and run columns, sliced to n rows
             arrays = [pa.array(v) for v in payload.values()]
             self._prepare(list(payload), arrays, n, metadata)
             cols = [self._run[k].slice(0, n) for k in RUN_COLUMNS]
-            table = pa.Table.from_arrays([*cols, *arrays], schema=self._schema)
-        else:  # an Arrow table (an empty episode's): the reference path
-            given = Ethogram(payload).to_arrow() if isinstance(payload, dict) else payload
-            table = with_run_columns(given, **self._run_values(metadata))
-        md = dict(table.schema.metadata or {})
-        md.update(json_metadata(ethogram_file_metadata(episode, metadata)))
-        return table.replace_schema_metadata(md)
+            schema = self._schema.with_metadata(md)  # type: ignore[union-attr]  # _prepare's
+            return pa.Table.from_arrays([*cols, *arrays], schema=schema)
+        # an Arrow table (an empty episode's): the reference path
+        given = Ethogram(payload).to_arrow() if isinstance(payload, dict) else payload
+        table = with_run_columns(given, **self._run_values(metadata))
+        return table.replace_schema_metadata({**(table.schema.metadata or {}), **md})
 
     def _run_values(self, metadata: dict[str, Any]) -> dict[str, Any]:
         return ethogram_run_values(self.root, metadata)
@@ -511,15 +515,12 @@ class _EpisodeFiles:
         columns or run values change, or when an episode is longer than those held."""
         key = self._run_values(metadata)
         types = [a.type for a in arrays]
-        schema = self._schema
-        if (schema is None or key != self._key or schema.names[len(RUN_COLUMNS):] != names
-                or schema.types[len(RUN_COLUMNS):] != types
-                or len(self._run[RUN_COLUMNS[0]]) < n):
-            held = len(self._run[RUN_COLUMNS[0]]) if self._run else 0
-            probe = with_run_columns(pa.table({"_": pa.nulls(max(n, 2 * held), pa.int8())}),
-                                     **key)
+        if (self._schema is None or key != self._key or (names, types) != self._columns
+                or self._held < n):
+            self._held = max(n, 2 * self._held)
+            probe = with_run_columns(pa.table({"_": pa.nulls(self._held, pa.int8())}), **key)
             self._run = {k: probe.column(k).combine_chunks() for k in RUN_COLUMNS}
-            self._key = key
+            self._key, self._columns = key, (names, types)
             self._schema = pa.schema([*(probe.schema.field(k) for k in RUN_COLUMNS),
                                       *(pa.field(k, t) for k, t in zip(names, types))])
 
@@ -562,7 +563,7 @@ class _EpisodeFiles:
         """
         pending, self.pending = self.pending, []
         files = pending + (others or [])
-        synced, error = _fsync_all([fd for fd, _, _ in files])
+        synced, error = _fsync_all([fd for fd, _, _ in files], self._threads)
         folders: set[Path] = set()
         for k, (fd, tmp, path) in enumerate(files):
             os.close(fd)
@@ -578,12 +579,27 @@ class _EpisodeFiles:
         if error is not None:
             raise error
 
+    @property
+    def _threads(self) -> ThreadPoolExecutor:
+        """The fsync threads: started at the first commit, kept until :meth:`stop` (a
+        pool per commit started ~60 threads a 300 s storm.yaml run)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=GROUP_FILES + 2,  # + trajectory, events
+                                            thread_name_prefix="fsync")
+        return self._pool
+
     def abort(self) -> None:
         """Commit what is whole, never raising (after a failed write elsewhere)."""
         try:
             self.commit()
         except Exception:  # noqa: BLE001, S110 - the first error is the one reported
             pass
+
+    def stop(self) -> None:
+        """End the fsync threads (the files are committed; a later commit starts them again)."""
+        if self._pool is not None:
+            pool, self._pool = self._pool, None
+            pool.shutdown()
 
 
 class _Trajectory:
@@ -627,9 +643,9 @@ class _Trajectory:
         self.tmp.unlink(missing_ok=True)
 
 
-def _fsync_all(fds: list[int]) -> tuple[int, BaseException | None]:
-    """Sync the descriptors all at once: how many succeeded before the first failure
-    (in their order), and that failure.
+def _fsync_all(fds: list[int], pool: ThreadPoolExecutor) -> tuple[int, BaseException | None]:
+    """Sync the descriptors all at once (one thread of ``pool`` each): how many succeeded
+    before the first failure (in their order), and that failure.
 
     Concurrent fsyncs share the file system's journal commits: 16 new files took 55-70
     ms one after the other and 8-20 ms together here (ext4, loaded disk).
@@ -641,8 +657,8 @@ def _fsync_all(fds: list[int]) -> tuple[int, BaseException | None]:
             except OSError as exc:
                 return k, exc
         return len(fds), None
-    with ThreadPoolExecutor(max_workers=len(fds)) as pool:
-        done = [pool.submit(os.fsync, fd) for fd in fds]
+    done = [pool.submit(os.fsync, fd) for fd in fds]
+    wait_all(done)  # all of them: the caller closes the descriptors next
     for k, future in enumerate(done):
         if (exc := future.exception()) is not None:
             return k, exc
@@ -698,13 +714,17 @@ class _Sink:
         """Close the trajectory and events files and commit them with the last episodes,
         all fsynced at once (the run waits for this)."""
         t0 = time.perf_counter()
-        ends = [f for f in (self.traj.close(), self.events_file.close()) if f is not None]
-        self.episodes.commit(ends)
+        try:
+            ends = [f for f in (self.traj.close(), self.events_file.close()) if f is not None]
+            self.episodes.commit(ends)
+        finally:
+            self.episodes.stop()
         self.busy += time.perf_counter() - t0
 
     def abort(self) -> None:
         """After a failure: commit the whole episode files, drop the files in progress."""
         self.episodes.abort()
+        self.episodes.stop()
         self.traj.abort()
         self.events_file.abort()
 

@@ -208,9 +208,15 @@ def write_ethogram(
     return path
 
 
+#: The encoder of metadata values: ``json.dumps(v, default=str)`` would build a new one for
+#: every value (11 values an episode file; half the time of encoding them).
+_METADATA_JSON = json.JSONEncoder(default=str)
+
+
 def json_metadata(metadata: Mapping[str, Any]) -> dict[bytes, bytes]:
     """Parquet schema metadata as this module stores it: each value JSON-encoded."""
-    return {str(k).encode(): json.dumps(v, default=str).encode() for k, v in metadata.items()}
+    encode = _METADATA_JSON.encode
+    return {str(k).encode(): encode(v).encode() for k, v in metadata.items()}
 
 
 def ethogram_run_values(run_dir: str | Path, metadata: Mapping[str, Any]) -> dict[str, Any]:

@@ -196,6 +196,27 @@ def test_a_file_is_named_only_after_its_fsync_and_the_folder_is_synced_after(
     assert ("fsync", folder) in calls[last:]
 
 
+def test_the_fsync_threads_serve_every_group_and_end_with_the_writer(tmp_path: Path) -> None:
+    """The fsync threads outlive a group (no new pool per group: ~60 threads started a
+    300 s storm.yaml run), no more of them than a group's files, and closing ends them."""
+    import threading
+
+    def fsync_threads() -> set[threading.Thread]:
+        return {t for t in threading.enumerate() if t.name.startswith("fsync")}
+
+    run, writer = _open(tmp_path / "run-t", "inline")
+    seen = []
+    for k in range(2 * GROUP_FILES):
+        writer.ethogram(k, _episode(k, 4), META)
+        if k % GROUP_FILES == GROUP_FILES - 1:  # the group just committed
+            seen.append(fsync_threads())
+    assert seen[0] and seen[0] <= seen[1]
+    assert len(seen[1]) <= GROUP_FILES + 2  # + the trajectory and events files at the end
+    writer.close()
+    assert not fsync_threads()
+    assert episodes_on_disk(run) == set(range(2 * GROUP_FILES))
+
+
 def test_a_failed_fsync_keeps_the_files_before_it_and_names_none_after(
         tmp_path: Path, monkeypatch) -> None:
     """A full disk seen at the fsync of the group's second file (the group's files are
