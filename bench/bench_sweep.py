@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -104,6 +105,7 @@ def main() -> None:
                           "methods: {random: {}}\n")
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     best = {"serial": 1e9, "warm": 1e9, "cold": 1e9, "tiny_serial": 1e9, "tiny_1w": 1e9}
+    paired: list[float] = []  # plain Dask time / engine time, round by round
     try:
         serial(cpu_plan(5, 1), tmp / "warm-up")  # this process's imports, as for the workers
         for r in range(args.repeat):
@@ -113,15 +115,20 @@ def main() -> None:
                 run_sweep(cpu_plan(5, 2), tmp / f"warm-up{r}", scheduler=c.scheduler_address,
                           progress=False)
                 # engine and plain Dask alternate which goes first, round by round
+                got = {}
                 for which in (("engine", "dask") if r % 2 == 0 else ("dask", "engine")):
                     if which == "dask":
-                        best["dask"] = min(best.get("dask", 1e9),
-                                           plain_dask(c.scheduler_address, plan, tmp / f"dask{r}"))
+                        got["dask"] = plain_dask(c.scheduler_address, plan, tmp / f"dask{r}")
                         continue
                     t0 = time.perf_counter()
                     run_sweep(plan, tmp / f"warm{r}", scheduler=c.scheduler_address,
                               progress=False)
-                    best["warm"] = min(best["warm"], time.perf_counter() - t0)
+                    got["warm"] = time.perf_counter() - t0
+                best["dask"] = min(best.get("dask", 1e9), got["dask"])
+                best["warm"] = min(best["warm"], got["warm"])
+                paired.append(got["dask"] / got["warm"])
+                print(f"  round {r + 1}: engine {got['warm']:.2f} s, plain Dask "
+                      f"{got['dask']:.2f} s, ratio {paired[-1]:.3f}", flush=True)
             t0 = time.perf_counter()
             run_sweep(plan, tmp / f"cold{r}", workers=2, progress=False)
             best["cold"] = min(best["cold"], time.perf_counter() - t0)
@@ -143,7 +150,9 @@ def main() -> None:
           f"  (speed-up {best['serial'] / best['warm']:.2f}x; target ratio <= 0.56)")
     print(f"  plain Dask map, same cluster {best['dask']:7.2f} s   (speed-up "
           f"{best['serial'] / best['dask']:.2f}x); engine / plain Dask speed-up ratio "
-          f"{best['dask'] / best['warm']:.3f}  (target >= 0.95)")
+          f"{best['dask'] / best['warm']:.3f}  (target >= 0.95); paired round by round: "
+          f"median {statistics.median(paired):.3f}, range {min(paired):.3f} .. "
+          f"{max(paired):.3f}")
     print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio "
           f"{best['cold'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['cold']:.2f}x; includes starting the cluster)")

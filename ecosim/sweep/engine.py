@@ -333,13 +333,20 @@ def _run_on(client: Any, name: str, todo: list[_Todo], manifest: _Manifest, out:
 
 
 def _submit(client: Any, todo: list[_Todo]) -> dict[Any, dict[str, Any]]:
-    """One Dask task per run (its manifest entry ``queued``): future -> entry."""
+    """One Dask task per run (its manifest entry ``queued``): future -> entry.
+
+    All in one ``client.map``, i.e. one graph sent to the scheduler: a ``submit`` per run
+    cost the client ~2 ms of CPU a run (a message each), beside the workers' runs.
+    """
+    token = uuid.uuid4().hex[:8]  # this call's keys, unlike any earlier call's
+    # absolute paths (a remote worker's working directory is not ours), each folder of
+    # task folders resolved once
+    folders = {p: str(p.resolve()) for p in {d.parent for _, _, d in todo}}
+    futs = client.map(execute_task, [spec.to_dict() for spec, _, _ in todo],
+                      [os.path.join(folders[d.parent], d.name) for _, _, d in todo],
+                      key=[f"{spec.run_id}-{token}" for spec, _, _ in todo], pure=False)
     futures = {}
-    for spec, entry, task_dir in todo:
-        key = f"{spec.run_id}-{uuid.uuid4().hex[:8]}"
-        # absolute: a remote worker's working directory is not ours
-        fut = client.submit(execute_task, spec.to_dict(), str(task_dir.resolve()),
-                            key=key, pure=False)
+    for fut, (_, entry, _) in zip(futs, todo):
         futures[fut] = entry
         entry["status"] = "queued"  # submitted; the cluster decides when it runs
     return futures
