@@ -15,7 +15,17 @@ With ``--instructions`` it counts instead (valgrind callgrind, one run per varia
 the simulation process's instructions with writing on vs off, i.e. what writing costs
 the process whose time is the run's wall time, a figure the machine's load does not
 move (the writer process runs beside it, on another core when one is free; the kernel's
-share, fsync included, is not counted).  Slow: a 60 s run takes minutes under valgrind.
+share, fsync included, is not counted); and the forked writer's (storm.yaml has fewer
+than ``run_writer.SPAWN_BOTS`` bots), so that both together give the CPU figure without
+the load's noise.  Slow: a 60 s run takes minutes under valgrind.
+
+Why the wall figure is noisy here: the writer runs at niceness 10 beside the simulation.
+On an idle machine with a free core its work overlaps the simulation's and the run's
+wall time grows only by the simulation's own extra work and the last commit it waits
+for; on a 2-core machine that other jobs load, its CPU is taken from whichever process
+shares its core, often the simulation, and the others' load moves each run's wall time
+by tens of per cent.  So the wall median needs many rounds, and the CPU and instruction
+figures are the ones that compare two versions.
 
 Usage:  python bench/bench_write_cost.py [--rounds 6] [--duration 300] [--scenario ...]
         python bench/bench_write_cost.py --instructions [--duration 60]
@@ -41,6 +51,7 @@ sys.path.insert(0, str(ROOT))
 def child(scenario: str, duration: float, write: bool) -> dict:
     import resource
 
+    from ecosim import run_writer
     from ecosim.run import Run
     from ecosim.scenario import load, override
 
@@ -48,13 +59,31 @@ def child(scenario: str, duration: float, write: bool) -> dict:
     if not write:
         sc.output.ethograms = False
         sc.output.trajectory_interval = 0.0
+    waited = _time_close(run_writer.RunWriter)
     with tempfile.TemporaryDirectory() as d:
         t0, c0 = time.perf_counter(), time.process_time()
         res = Run(sc, out=d).execute()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ch = resource.getrusage(resource.RUSAGE_CHILDREN)
     return {"status": res.status, "wall": wall, "cpu": cpu,
-            "writer_cpu": ch.ru_utime + ch.ru_stime}
+            "writer_cpu": ch.ru_utime + ch.ru_stime, "sends": res.write_time,
+            "close_wait": sum(waited)}
+
+
+def _time_close(cls: type) -> list[float]:
+    """Wall seconds the runner waits in ``cls.close`` (for the writer's last commit)."""
+    waited: list[float] = []
+    close = cls.close
+
+    def timed(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return close(self, *args, **kwargs)
+        finally:
+            waited.append(time.perf_counter() - t0)
+
+    cls.close = timed
+    return waited
 
 
 def spawn(scenario: str, duration: float, write: bool) -> dict:
@@ -66,8 +95,9 @@ def spawn(scenario: str, duration: float, write: bool) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def instructions(scenario: str, duration: float, write: bool) -> int:
-    """Instructions of the simulation process (callgrind's count for its own pid)."""
+def instructions(scenario: str, duration: float, write: bool) -> tuple[int, int]:
+    """Instructions of the simulation process and of its forked writer (callgrind's
+    counts for each pid; the writer's includes the runner's up to the fork)."""
     cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
            __file__, "--child", "1" if write else "0", "--scenario", scenario,
            "--duration", str(duration)]
@@ -78,20 +108,27 @@ def instructions(scenario: str, duration: float, write: bool) -> int:
         raise RuntimeError(err[-2000:])
     if json.loads(out.strip().splitlines()[-1])["status"] != "complete":
         raise SystemExit(f"the run did not complete: {out}")
-    # the writer is forked (it inherits the counts so far): only the runner's own pid
-    found = re.findall(rf"=={proc.pid}== Collected\s*:\s*(\d+)", err)
-    if not found:
-        raise SystemExit(f"no callgrind count for pid {proc.pid}:\n{err[-2000:]}")
-    return int(found[0])
+    counts = {int(pid): int(n) for pid, n in re.findall(r"==(\d+)== Collected\s*:\s*(\d+)", err)}
+    if proc.pid not in counts or len(counts) != 2:
+        raise SystemExit(f"expected the counts of the runner (pid {proc.pid}) and of its "
+                         f"forked writer:\n{err[-2000:]}")
+    writer = next(n for pid, n in counts.items() if pid != proc.pid)
+    return counts[proc.pid], writer
 
 
 def count_main(a: argparse.Namespace) -> None:
     print(f"# write cost in instructions of the simulation process  {Path(a.scenario).name}, "
           f"{a.duration:g} s; load average {os.getloadavg()[0]:.2f} (does not matter here)")
-    on = instructions(a.scenario, a.duration, True)
-    off = instructions(a.scenario, a.duration, False)
-    print(f"  on {on:,}  off {off:,}  ->  writing costs the simulation process "
+    on, writer_on = instructions(a.scenario, a.duration, True)
+    off, writer_off = instructions(a.scenario, a.duration, False)
+    # the forked writer's count starts from the runner's at the fork, the same either way:
+    # with writing off it has nothing to do, so the difference is what writing costs it
+    writes = writer_on - writer_off
+    print(f"  simulation process: on {on:,}  off {off:,}  ->  writing costs it "
           f"{100 * (on / off - 1):+.2f} % (end to end, imports included); target <= 3 %")
+    print(f"  writer process: {writes:,} more with writing on, {100 * writes / off:.2f} % of "
+          f"the simulation's; both processes {100 * ((on + writes) / off - 1):+.2f} % "
+          f"(the CPU figure; the kernel's share, fsync included, is not counted)")
 
 
 def main() -> None:
@@ -111,7 +148,7 @@ def main() -> None:
         return
     print(f"# write cost  {Path(a.scenario).name}, {a.duration:g} s, {a.rounds} rounds; "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    wall, cpu = [], []
+    wall, cpu, runner = [], [], []
     for r in range(a.rounds):
         order = (True, False) if r % 2 == 0 else (False, True)
         got = {w: spawn(a.scenario, a.duration, w) for w in order}
@@ -120,13 +157,21 @@ def main() -> None:
             raise SystemExit(f"a run did not complete: {on} {off}")
         wall.append(on["wall"] / off["wall"] - 1)
         cpu.append((on["cpu"] + on["writer_cpu"]) / (off["cpu"] + off["writer_cpu"]) - 1)
+        # what the run itself waits for writing (its sends, its wait at the end), less the
+        # same with writing off: the wall cost when the writer has a core of its own
+        runner.append((on["sends"] + on["close_wait"] - off["sends"] - off["close_wait"])
+                      / off["wall"])
         print(f"  round {r + 1}: on {on['wall']:.2f} s wall, {on['cpu']:.2f} + "
               f"{on['writer_cpu']:.2f} writer CPU s | off {off['wall']:.2f} s wall, "
-              f"{off['cpu']:.2f} + {off['writer_cpu']:.2f} CPU s")
+              f"{off['cpu']:.2f} + {off['writer_cpu']:.2f} CPU s | on: sends "
+              f"{on['sends']:.3f} s, wait at close {on['close_wait']:.3f} s")
     print(f"write cost, median of {a.rounds}: wall {100 * statistics.median(wall):+.1f} % "
           f"(range {100 * min(wall):+.1f} .. {100 * max(wall):+.1f}), CPU "
           f"{100 * statistics.median(cpu):+.1f} % (range {100 * min(cpu):+.1f} .. "
           f"{100 * max(cpu):+.1f}); target <= 3 %")
+    print(f"  the runner's own wait for writing (sends + wait at close, on less off) / off wall: "
+          f"median {100 * statistics.median(runner):+.2f} % (range {100 * min(runner):+.2f} .. "
+          f"{100 * max(runner):+.2f}): the wall cost with a free core for the writer")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
