@@ -81,8 +81,15 @@ def read_sweep_manifest(out: str | Path) -> dict[str, Any]:
     return json.loads((Path(out) / SWEEP_MANIFEST).read_text())
 
 
+#: Most of the client's time that rewriting ``sweep.json`` may take while runs complete
+#: (its runs list, JSON with indents, and two fsyncs: ~0.15 s a write at 200 runs on this
+#: loaded machine, which took a third of the client's time for 200 short runs).
+MANIFEST_SHARE = 0.1
+
+
 class _Manifest:
-    """``sweep.json``, rewritten atomically (at most every ``interval`` s, and at the end).
+    """``sweep.json``, rewritten atomically (at most every ``interval`` s, less often when a
+    write takes more than :data:`MANIFEST_SHARE` of that, and at the end).
 
     The first write also writes ``sweep.yaml`` (the sweep file as given).  With ``now``
     false nothing is written until :meth:`write` is called: a sweep with runs to do
@@ -104,14 +111,14 @@ class _Manifest:
         }
         self.interval = interval
         self._last = 0.0
+        self._pause = interval  # seconds from one unforced write to the next
         if now:
             self.write(force=True)
 
     def write(self, *, force: bool = False) -> None:
         now = time.monotonic()
-        if not force and now - self._last < self.interval:
+        if not force and now - self._last < self._pause:
             return
-        self._last = now
         counts: dict[str, int] = {}
         for e in self.data["runs"]:
             counts[e["status"]] = counts.get(e["status"], 0) + 1
@@ -121,6 +128,8 @@ class _Manifest:
             atomic_write_bytes(*self._plan)
             self._plan = None
         atomic_write_bytes(self.path, strict_json(self.data, indent=2).encode())
+        self._last = time.monotonic()
+        self._pause = max(self.interval, (self._last - now) / MANIFEST_SHARE)
 
 
 def _progress(enabled: bool):
