@@ -24,23 +24,22 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index"]
+__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index", "ranges"]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
-GRID_MIN_POINTS = 1000
+GRID_MIN_POINTS = 500
 _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 #: trees rebuilt every tick: a sliding-midpoint tree without node compaction builds in
 #: about half the time of the default and answers the same queries
 TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
-_THREE = np.arange(3)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
 _WEST = np.array([-_ROW - 1, -1, _ROW - 1])  # the west cells of the rows below, at, above
 
 
-def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(which range, value) for every value of the ranges ``[start, start + length)``."""
     which = np.repeat(np.arange(len(lengths)), lengths)
     offset = np.cumsum(lengths) - lengths
@@ -50,15 +49,25 @@ def _ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.nda
 def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(order, sorted keys): the points by cell key, ascending index within a cell.
 
-    ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key * n +
-    index`` when they fit in 63 bits (a stable argsort costs several times as much at
-    10,000 points)."""
+    ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key << b |
+    index`` (``b`` bits hold any index) when they fit in 63 bits (a stable argsort costs
+    several times as much at 10,000 points)."""
     n = len(key)
-    if (int(key.max()) + 1) * n > np.iinfo(np.int64).max:
+    bits = max(n - 1, 1).bit_length()
+    if int(key.max()) >= 1 << (63 - bits):
         order = np.argsort(key, kind="stable")
         return order, key[order]
-    packed = np.sort(key * n + np.arange(n))
-    return packed % n, packed // n
+    packed = np.sort((key << bits) | np.arange(n))
+    return packed & ((1 << bits) - 1), packed >> bits
+
+
+def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(a, q)`` for ascending ``a`` and ``q``, as one stable merge of the two
+    (a stable argsort finds the two runs and merges them: a fraction of the cost of a binary
+    search per query).  Each query precedes the values equal to it, so before it are the
+    queries before it and the values of ``a`` less than it."""
+    order = np.argsort(np.concatenate((q, a)), kind="stable")
+    return np.flatnonzero(order < len(q)) - np.arange(len(q))
 
 
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
@@ -83,8 +92,7 @@ class CellGrid:
         self.side = float(side)
         self.inv = 1.0 / (self.side * (1.0 + 1e-9))  # a hair wider: rounding never splits a pair
         if not n:
-            self.order = self.start = self.count = self.cell = np.zeros(0, np.int64)
-            self.keys = np.zeros(0, np.int64)
+            self.order = self.sk = np.zeros(0, np.int64)
             self.nx, self.ny, self.x0, self.y0 = 3, 3, 0, 0
             self.xs = self.ys = np.zeros(0)
             return
@@ -97,51 +105,26 @@ class CellGrid:
         nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
         self.ny = ny
         key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
-        order, sk = _by_cell(key)
-        first = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
         self.nx = nx
-        self.order = order  # points by cell (ascending index within a cell)
-        self.keys = sk[first]  # occupied cells, ascending
-        self.start = first  # where each occupied cell's points begin in ``order``
-        self.count = np.diff(np.append(first, n))
-        # the occupied cell of every point, in sorted order
-        self.cell = np.repeat(np.arange(len(first)), self.count)
-        self.xs, self.ys = x[order], y[order]
+        # the points by cell (ascending index within a cell), and the cell of each
+        self.order, self.sk = _by_cell(key)
+        self.xs, self.ys = x[self.order], y[self.order]
 
     def pairs(self, r: float) -> np.ndarray:
         """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
         if self.n < 2:
             return _NO_PAIRS
-        keys, start, count = self.keys, self.start, self.count
-        # the occupied cells next to each occupied cell, half the neighbourhood (each pair
-        # of cells once): the east one, then the three above (cells are sorted by row, so
-        # those are the next entries after the first occupied cell at or after north-west)
-        last = len(keys) - 1
-        cells = np.arange(len(keys))
-        east = np.minimum(cells + 1, last)
-        a = [np.flatnonzero(keys[east] == keys + 1)]
-        b = [a[0] + 1]
-        north_west = keys + (self.nx - 1)
-        # (3, cells), not (cells, 3): numpy's inner loops then run along the cells
-        at = np.searchsorted(keys, north_west) + _THREE[:, None]
-        c = np.minimum(at, last)
-        gap = keys[c] - north_west
-        ok = np.flatnonzero(((gap >= 0) & (gap <= 2) & (at <= last)).ravel())
-        a.append(ok % len(keys))
-        b.append(c.ravel()[ok])
-        a, b = np.concatenate(a), np.concatenate(b)
-        # the points of cell a, each against every point of cell b
-        pair, p = _ranges(start[a], count[a])
-        b = b[pair]
-        each, q = _ranges(start[b], count[b])
-        p = p[each]
-        # within a cell: each point against the ones after it
-        multi = np.flatnonzero(count > 1)
-        _, p_in = _ranges(start[multi], count[multi])
-        after = np.repeat(start[multi] + count[multi], count[multi]) - p_in - 1
-        each, q_in = _ranges(p_in + 1, after)
-        p_in = p_in[each]
-        p, q = np.concatenate((p, p_in)), np.concatenate((q, q_in))
+        n, sk = self.n, self.sk
+        # each point against half its neighbourhood (each pair of points once): the points
+        # after it to the end of the east cell, and those of the three cells above; cells
+        # are sorted by row, so both are runs of the sorted points
+        at = np.arange(n)
+        east_end = _searchsorted_merge(sk, sk + 2)
+        above = _searchsorted_merge(sk, sk + (self.nx - 1))
+        above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
+        which, q = ranges(np.concatenate((at + 1, above)),
+                           np.concatenate((east_end - at - 1, above_end - above)))
+        p = np.concatenate((at, at))[which]
         dx = self.xs[p] - self.xs[q]
         dy = self.ys[p] - self.ys[q]
         near = dx * dx + dy * dy <= r * r
@@ -150,18 +133,14 @@ class CellGrid:
 
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
-        ``cell_keys``: three rows of three consecutive cells, each row found from the
-        first occupied cell at or after its west end.  Laid out (3, 3, m), so that numpy's
-        inner loops run along the m places: rows come in no order, but each row's points
-        come by cell, as the callers' stable sorts by row expect."""
-        keys, last, m = self.keys, len(self.keys) - 1, len(cell_keys)
+        ``cell_keys``: three rows of three consecutive cells, each row a run of the sorted
+        points.  Laid out (3, m), so that numpy's inner loops run along the m places: rows
+        come in no order, but each row's points come by cell, as the callers' stable sorts
+        by row expect."""
         west = cell_keys + np.array([-self.nx - 1, -1, self.nx - 1])[:, None]  # (3, m)
-        at = np.searchsorted(keys, west)[:, None, :] + _THREE[:, None]  # (3, 3, m)
-        c = np.minimum(at, last)
-        gap = keys[c] - west[:, None, :]
-        ok = (gap >= 0) & (gap <= 2) & (at <= last)
-        which, q = _ranges(self.start[c].ravel(), np.where(ok, self.count[c], 0).ravel())
-        return which % m, q
+        lo = np.searchsorted(self.sk, west)
+        which, q = ranges(lo.ravel(), (np.searchsorted(self.sk, west + 3) - lo).ravel())
+        return which % len(cell_keys), q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose
@@ -217,7 +196,7 @@ class CellGrid:
             return dist, idx, True
         at_sorted = np.empty(self.n, np.int64)
         at_sorted[self.order] = np.arange(self.n)
-        row, q = self._around(self.keys[self.cell[at_sorted[points]]])
+        row, q = self._around(self.sk[at_sorted[points]])
         dx = self.x[points[row]] - self.xs[q]
         dy = self.y[points[row]] - self.ys[q]
         d2 = dx * dx + dy * dy
@@ -275,7 +254,7 @@ class SortedCells:
         cells around each place, by place."""
         west = self._key(x, y)[:, None] + _WEST
         lo = np.searchsorted(self.keys, west)
-        which, q = _ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
+        which, q = ranges(lo.ravel(), (np.searchsorted(self.keys, west + 3) - lo).ravel())
         place = which // 3
         dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
         return place, q, dx * dx + dy * dy
