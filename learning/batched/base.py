@@ -300,7 +300,8 @@ class Population:
         for i, s in enumerate(self.states):
             self.act_idx[i, : len(self.action_sets[s])] = [aidx[a] for a in self.action_sets[s]]
         self.valid = self.act_idx >= 0
-        self.valid_t = np.ascontiguousarray(self.valid.T)  # [k, s]: a row per position
+        # [k, s]: a row per position, 0 in A(s) and -inf outside (a softmax weighs it 0)
+        self.outside_t = np.ascontiguousarray(np.where(self.valid.T, 0.0, -np.inf))
         self.state_labels = _label_array(self.states)
         self.action_labels = _label_array(actions)
         self.act_labels = self.action_labels[np.maximum(self.act_idx, 0)]
@@ -410,6 +411,12 @@ class Population:
             a = self.know[f]
             a[dst] = a[src]
 
+    def rows(self, field: str, slots: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``know[field][slots, s]`` for a state table (rows over its positions k), taken as
+        rows of the flattened table (cheaper than numpy's indexing by two arrays)."""
+        table = self.know[field]
+        return table.reshape(-1, self.K).take(slots * (self.S + 1) + s, axis=0)
+
     def view(self, slot: int) -> SlotView:
         """What ``slot`` knows, read and written by labels: ``view.p[(s, a)]``, ``view.V[s]``."""
         return SlotView(self, slot)
@@ -437,7 +444,7 @@ class Population:
         if self._lut is not None:
             arr = np.asarray(states)
             if arr.dtype.kind in "iu":  # _lut[0] and _lut[-1]: below and above the labels
-                return np.take(self._lut, arr + 1, mode="clip")
+                return self._lut.take(arr + 1, mode="clip")
         return np.fromiter((self._sidx.get(s, self.S) for s in states), np.int64)
 
     def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -602,22 +609,22 @@ class Population:
         tmp.start(5 * 8 * total)
         out.start((11 + len(self._steps.extra_names)) * 8 * total + 8 * 16)
         rep, kpos = _row_positions(n_per, starts, total, tmp)
-        g = np.take(rows, rep, out=tmp.take(total, np.int64))  # its row in the step buffer
+        g = _take(rows, rep, tmp.take(total, np.int64))  # its row in the step buffer
         flat = tmp.take(total, np.int64)  # (step row, k) and (state, k) as flat indices
         K = self.K
 
         def gather(src: np.ndarray, idx: np.ndarray) -> np.ndarray:
             if src.dtype.kind == "O":
                 return src[idx]
-            return np.take(src, idx, out=out.take(total, src.dtype))
+            return _take(src, idx, out.take(total, src.dtype))
 
         np.add(np.multiply(g, K, out=flat), kpos, out=flat)
         p = gather(c["vals"].reshape(-1), flat)
-        s_rep = np.take(s, rep, out=tmp.take(total, np.int64))
+        s_rep = _take(s, rep, tmp.take(total, np.int64))
         np.add(np.multiply(s_rep, K, out=flat), kpos, out=flat)
         a = gather(self.act_labels.reshape(-1), flat)
         slot = c["slot"][rows]
-        slot_rep = np.take(slot, rep, out=flat)
+        slot_rep = _take(slot, rep, flat)
         chosen = starts + c["k"][rows]
         r = out.take(total, np.float64)
         r[:] = 0.0
@@ -714,6 +721,13 @@ class _TableView:
             return self[key]
         except KeyError:
             return default
+
+
+def _take(src: np.ndarray, idx: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``src[idx]`` into ``out``.  The indices are in range: mode "wrap" changes nothing but
+    spares the copy of ``out`` that numpy's default mode makes (to leave it untouched should
+    an index be out of range), which doubles the cost of the gather."""
+    return np.take(src, idx, out=out, mode="wrap")
 
 
 def _row_positions(n_per: np.ndarray, starts: np.ndarray, total: int,
