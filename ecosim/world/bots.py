@@ -195,21 +195,21 @@ class Bots:
         step = (dt * (c.solar_recharge * irradiance * self._gain_f - self._drain))[
             np.where(self.dormant, SHUTDOWN, self.activity)]
         alive = self.alive
-        self.charge = np.where(alive, np.clip(self.charge + step, 0.0, 1.0), self.charge)
+        self.charge = np.where(alive, (self.charge + step).clip(0.0, 1.0), self.charge)
         off = alive & ~self.dormant & (self.charge <= 0.0)
-        off_idx = np.flatnonzero(off)
+        off_idx = off.nonzero()[0]
         if len(off_idx):
             self.dormant[off_idx] = True
             self.dormant_since[off_idx] = t
         wake = alive & self.dormant & (self.charge >= c.wake_charge) & ~off
         self.dormant[wake] = False
-        gone = np.flatnonzero(alive & self.dormant & (t - self.dormant_since >= c.dormant_removal))
+        gone = (alive & self.dormant & (t - self.dormant_since >= c.dormant_removal)).nonzero()[0]
         if len(gone):
             self.kill(gone, "dormant")
         return off_idx
 
     def move_ground(
-        self, idx: np.ndarray, ux: np.ndarray, uy: np.ndarray, dist: np.ndarray
+        self, idx: np.ndarray, ux: np.ndarray, uy: np.ndarray, dist: float | np.ndarray
     ) -> None:
         """Move ground bots ``idx`` by ``dist`` along unit vectors (ux, uy), on the plane."""
         x, y = self.geometry.clip_xy(self.x[idx] + ux * dist, self.y[idx] + uy * dist)

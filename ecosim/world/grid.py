@@ -67,8 +67,8 @@ def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     (a stable argsort finds the two runs and merges them: a fraction of the cost of a binary
     search per query).  Each query precedes the values equal to it, so before it are the
     queries before it and the values of ``a`` less than it."""
-    order = np.argsort(np.concatenate((q, a)), kind="stable")
-    return np.flatnonzero(order < len(q)) - np.arange(len(q))
+    order = np.concatenate((q, a)).argsort(kind="stable")
+    return (order < len(q)).nonzero()[0] - np.arange(len(q))
 
 
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
@@ -123,14 +123,20 @@ class CellGrid:
         east_end = _searchsorted_merge(sk, sk + 2)
         above = _searchsorted_merge(sk, sk + (self.nx - 1))
         above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
+        east = east_end - at - 1
         which, q = ranges(np.concatenate((at + 1, above)),
-                           np.concatenate((east_end - at - 1, above_end - above)))
-        p = np.concatenate((at, at))[which]
-        dx = self.xs[p] - self.xs[q]
-        dy = self.ys[p] - self.ys[q]
-        near = dx * dx + dy * dy <= r * r
-        i, j = self.order[p[near]], self.order[q[near]]
-        return np.column_stack([np.minimum(i, j), np.maximum(i, j)])
+                          np.concatenate((east, above_end - above)))
+        # which: ascending, the east runs first; point k's second run is range n + k
+        which[int(east.sum()):] -= n
+        xs, ys = self.xs, self.ys
+        dx = xs.take(which) - xs.take(q)
+        dy = ys.take(which) - ys.take(q)
+        near = (dx * dx + dy * dy <= r * r).nonzero()[0]
+        i, j = self.order.take(which.take(near)), self.order.take(q.take(near))
+        out = np.empty((2, len(near)), np.int64)
+        np.minimum(i, j, out=out[0])
+        np.maximum(i, j, out=out[1])
+        return out.T
 
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
@@ -138,16 +144,16 @@ class CellGrid:
         points.  Laid out (3, m), so that numpy's inner loops run along the m places: rows
         come in no order, but each row's points come by cell, as the callers' stable sorts
         by row expect."""
-        west = cell_keys + np.array([-self.nx - 1, -1, self.nx - 1])[:, None]  # (3, m)
-        lo = np.searchsorted(self.sk, west)
-        which, q = ranges(lo.ravel(), (np.searchsorted(self.sk, west + 3) - lo).ravel())
+        west = cell_keys + np.array([[-self.nx - 1], [-1], [self.nx - 1]])  # (3, m)
+        lo = self.sk.searchsorted(west)  # the methods: numpy's functions add a dispatch
+        which, q = ranges(lo.ravel(), (self.sk.searchsorted(west + 3) - lo).ravel())
         return which % len(cell_keys), q
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose
         neighbours are then measured and found too far)."""
-        ix = np.clip(np.floor(x * self.inv).astype(np.int64) - self.x0 + 1, 0, self.nx - 1)
-        iy = np.clip(np.floor(y * self.inv).astype(np.int64) - self.y0 + 1, 0, self.ny - 1)
+        ix = (np.floor(x * self.inv).astype(np.int64) - (self.x0 - 1)).clip(0, self.nx - 1)
+        iy = (np.floor(y * self.inv).astype(np.int64) - (self.y0 - 1)).clip(0, self.ny - 1)
         return iy * self.nx + ix
 
     def nearest(
@@ -161,11 +167,11 @@ class CellGrid:
         if not m or not self.n:
             return dist, idx, True
         row, q = self._around(self._ground_keys(x, y))
-        dx = x[row] - self.xs[q]
-        dy = y[row] - self.ys[q]
+        dx = x.take(row) - self.xs.take(q)
+        dy = y.take(row) - self.ys.take(q)
         d2 = dx * dx + dy * dy
-        inside = d2 < bound * bound
-        return self._kth(m, row[inside], q[inside], d2[inside], 0, dist, idx)
+        inside = (d2 < bound * bound).nonzero()[0]
+        return self._kth(m, row.take(inside), q.take(inside), d2.take(inside), 0, dist, idx)
 
     def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(place, index) of every level-0 grid point at most ``r`` (per place, at most the
@@ -210,10 +216,10 @@ class CellGrid:
         False if another candidate elsewhere is exactly as near (a tie a tree breaks by its
         own layout)."""
         by = np.lexsort((d2, row))
-        row, q, d2 = row[by], q[by], d2[by]
+        row, q, d2 = row.take(by), q.take(by), d2.take(by)
         n_in = np.bincount(row, minlength=m)
         has = n_in > k
-        at = (np.cumsum(n_in) - n_in + k)[has]
+        at = (n_in.cumsum() - n_in + k)[has]
         dist[has] = np.sqrt(d2[at])
         idx[has] = self.order[q[at]]
         kth = np.full(m, -1.0)
@@ -221,7 +227,7 @@ class CellGrid:
         kx, ky = np.zeros(m), np.zeros(m)
         kx[has], ky[has] = self.xs[q[at]], self.ys[q[at]]
         tie = (d2 == kth[row]) & ((self.xs[q] != kx[row]) | (self.ys[q] != ky[row]))
-        return dist, idx, not tie.any()
+        return dist, idx, not np.count_nonzero(tie)
 
 
 class SortedCells:

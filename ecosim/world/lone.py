@@ -48,7 +48,7 @@ class LoneBots:
         """State 17 for every lone bot at time ``t``."""
         b, cfg, dt = self.bots, self.cfg, self.dt
         lone = b.alive & ~b.dormant & (b.swarm < 0) & (b.support != TOWER)
-        idx = np.flatnonzero(lone)
+        idx = lone.nonzero()[0]
         if not len(idx):
             return
         recharge = (b.charge[idx] < cfg.low_charge_threshold) & (b.cooldown_until[idx] <= t)
@@ -57,7 +57,7 @@ class LoneBots:
         ux, uy = b.random_walk(mv, 0.4)
         self._toward_bots(mv, ux, uy)
         cool = b.cooldown_until[mv] > t
-        if cool.any():
+        if np.count_nonzero(cool):
             vx = b.x[mv[cool]] - b.scatter_x[mv[cool]]
             vy = b.y[mv[cool]] - b.scatter_y[mv[cool]]
             d = np.hypot(vx, vy)
@@ -65,8 +65,8 @@ class LoneBots:
             ux[np.flatnonzero(cool)[ok]] = vx[ok] / d[ok]
             uy[np.flatnonzero(cool)[ok]] = vy[ok] / d[ok]
         gm = b.support[mv] == GROUND
-        if gm.any():
-            b.move_ground(mv[gm], ux[gm], uy[gm], np.full(int(gm.sum()), cfg.speed.ground * dt))
+        if np.count_nonzero(gm):
+            b.move_ground(mv[gm], ux[gm], uy[gm], cfg.speed.ground * dt)
         wm = mv[~gm]
         if len(wm):
             sign = np.where(ux[~gm] >= 0, 1.0, -1.0)

@@ -62,17 +62,17 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     while len(i):
         pi, pj = parent[i], parent[j]
         diff = pi != pj
-        if not diff.any():
+        if not np.count_nonzero(diff):
             break
         i, j, pi, pj = i[diff], j[diff], pi[diff], pj[diff]
         # a root touched by several smaller ones keeps one of them: any will do
         parent[np.maximum(pi, pj)] = np.minimum(pi, pj)
         while True:
-            pp = parent[parent]
-            if (pp == parent).all():
+            pp = parent.take(parent)
+            if not np.count_nonzero(pp != parent):
                 break
             parent = pp
-    roots = np.flatnonzero(parent == np.arange(n))
+    roots = (parent == np.arange(n)).nonzero()[0]
     rank = np.zeros(n, np.int64)
     rank[roots] = np.arange(len(roots))
     return len(roots), rank[parent], roots
@@ -343,7 +343,7 @@ class SwarmRegistry:
     def remove_lost(self, t: float) -> None:
         """Members that died or shut down leave their swarms (shut-down ones keep a copy)."""
         b = self.bots
-        gone = np.flatnonzero((b.swarm >= 0) & ~(b.alive & ~b.dormant))
+        gone = ((b.swarm >= 0) & ~(b.alive & ~b.dormant)).nonzero()[0]
         if not len(gone):
             return
         sids = b.swarm[gone]
@@ -358,7 +358,7 @@ class SwarmRegistry:
         self.remove_lost(t)
         # members of a climbing (busy) swarm are all on a tower, so they are not linked
         linked = b.alive & ~b.dormant & (b.cooldown_until <= t) & (b.support != TOWER)
-        idx = np.flatnonzero(linked)
+        idx = linked.nonzero()[0]
         self.grid_idx = idx
         if not len(idx):
             self.grid = None
