@@ -47,18 +47,20 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndar
     return which, shift[which] + np.arange(len(which))
 
 
-def _by_cell(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(order, sorted keys): the points by cell key, ascending index within a cell.
+def _by_cell(key: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, sorted keys): the points by cell key (all below ``top``), ascending index
+    within a cell.
 
     ``argsort(key, kind="stable")``, as one plain sort of the distinct values ``key << b |
     index`` (``b`` bits hold any index) when they fit in 63 bits (a stable argsort costs
     several times as much at 10,000 points)."""
     n = len(key)
     bits = max(n - 1, 1).bit_length()
-    if int(key.max()) >= 1 << (63 - bits):
-        order = np.argsort(key, kind="stable")
+    if top > 1 << (63 - bits):
+        order = key.argsort(kind="stable")
         return order, key[order]
-    packed = np.sort((key << bits) | np.arange(n))
+    packed = (key << bits) | np.arange(n)
+    packed.sort()
     return packed & ((1 << bits) - 1), packed >> bits
 
 
@@ -100,16 +102,17 @@ class CellGrid:
         ix = np.floor(x * self.inv).astype(np.int64)
         iy = np.floor(y * self.inv).astype(np.int64)
         self.x0, self.y0 = int(ix.min()), int(iy.min())
-        ix -= self.x0
-        iy -= self.y0
         # one empty column and row on every side: a neighbour offset never wraps around
-        nx, ny = int(ix.max()) + 3, int(iy.max()) + 3
+        ix -= self.x0 - 1
+        iy -= self.y0 - 1
+        nx, ny = int(ix.max()) + 2, int(iy.max()) + 2
         self.ny = ny
-        key = (level.astype(np.int64) * ny + iy + 1) * nx + ix + 1
+        key = (level.astype(np.int64) * ny + iy) * nx + ix
         self.nx = nx
         # the points by cell (ascending index within a cell), and the cell of each
-        self.order, self.sk = _by_cell(key)
-        self.xs, self.ys = x[self.order], y[self.order]
+        # levels 0 and 1: every key is below 2 x ny x nx
+        self.order, self.sk = _by_cell(key, 2 * ny * nx)
+        self.xs, self.ys = x.take(self.order), y.take(self.order)
 
     def pairs(self, r: float) -> np.ndarray:
         """Every pair ``(i, j)``, ``i < j``, of points at most ``r`` apart (k x 2)."""
