@@ -44,7 +44,7 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndar
     which = np.arange(len(lengths)).repeat(lengths)
     # value k of the run is its range's start + (k - where the range begins in the run)
     shift = starts - (lengths.cumsum() - lengths)
-    return which, shift[which] + np.arange(len(which))
+    return which, shift.take(which) + np.arange(len(which))
 
 
 def _by_cell(key: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
@@ -253,8 +253,8 @@ class SortedCells:
         self.inv = 1.0 / (side * (1.0 + 1e-9))
         key = self._key(x, y)
         self.order = key.argsort()
-        self.keys = key[self.order]
-        self.xs, self.ys = x[self.order], y[self.order]
+        self.keys = key.take(self.order)
+        self.xs, self.ys = x.take(self.order), y.take(self.order)
 
     def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         return (y * self.inv).astype(np.int64) * _ROW + (x * self.inv).astype(np.int64)
@@ -267,7 +267,7 @@ class SortedCells:
         lo = self.keys.searchsorted(west)  # the methods: numpy's functions add a dispatch
         which, q = ranges(lo.ravel(), (self.keys.searchsorted(west + 3) - lo).ravel())
         place = which % len(x)
-        dx, dy = x[place] - self.xs[q], y[place] - self.ys[q]
+        dx, dy = x.take(place) - self.xs.take(q), y.take(place) - self.ys.take(q)
         return place, q, dx * dx + dy * dy
 
     def nearest(
@@ -280,9 +280,9 @@ class SortedCells:
         low = np.full(len(x), np.inf)  # each place's least squared distance closer than bound
         np.minimum.at(low, place, d2)
         low[low >= bound * bound] = np.inf
-        best = (d2 == low[place]).nonzero()[0]
+        best = (d2 == low.take(place)).nonzero()[0]
         idx = np.full(len(x), self.n, np.int64)
-        idx[place[best]] = self.order[q[best]]
+        idx[place.take(best)] = self.order.take(q.take(best))
         return np.sqrt(low), idx, len(best) == np.count_nonzero(low < np.inf)
 
     def within(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -60,11 +60,11 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
     while len(i):
-        pi, pj = parent[i], parent[j]
-        diff = pi != pj
-        if not np.count_nonzero(diff):
+        pi, pj = parent.take(i), parent.take(j)
+        diff = (pi != pj).nonzero()[0]
+        if not len(diff):
             break
-        i, j, pi, pj = i[diff], j[diff], pi[diff], pj[diff]
+        i, j, pi, pj = i.take(diff), j.take(diff), pi.take(diff), pj.take(diff)
         # a root touched by several smaller ones keeps one of them: any will do
         parent[np.maximum(pi, pj)] = np.minimum(pi, pj)
         while True:
