@@ -192,8 +192,8 @@ class Bots:
         c = self.cfg
         # the change of charge per activity (a shut-down bot's whatever it was doing), then
         # per bot: the same operations on the same numbers as per bot throughout
-        step = (dt * (c.solar_recharge * irradiance * self._gain_f - self._drain))[
-            np.where(self.dormant, SHUTDOWN, self.activity)]
+        step = (dt * (c.solar_recharge * irradiance * self._gain_f - self._drain)).take(
+            np.where(self.dormant, SHUTDOWN, self.activity))
         alive = self.alive
         self.charge = np.where(alive, (self.charge + step).clip(0.0, 1.0), self.charge)
         off = alive & ~self.dormant & (self.charge <= 0.0)
@@ -212,7 +212,7 @@ class Bots:
         self, idx: np.ndarray, ux: np.ndarray, uy: np.ndarray, dist: float | np.ndarray
     ) -> None:
         """Move ground bots ``idx`` by ``dist`` along unit vectors (ux, uy), on the plane."""
-        x, y = self.geometry.clip_xy(self.x[idx] + ux * dist, self.y[idx] + uy * dist)
+        x, y = self.geometry.clip_xy(self.x.take(idx) + ux * dist, self.y.take(idx) + uy * dist)
         self.x[idx] = x
         self.y[idx] = y
 
@@ -225,5 +225,5 @@ class Bots:
         """Turn the headings of ``idx`` a little; return their unit vectors."""
         if len(idx):
             self.heading[idx] += self.rng.normal(0.0, sigma, len(idx))
-        h = self.heading[idx]
+        h = self.heading.take(idx)
         return np.cos(h), np.sin(h)

@@ -51,12 +51,13 @@ class LoneBots:
         idx = lone.nonzero()[0]
         if not len(idx):
             return
-        recharge = (b.charge[idx] < cfg.low_charge_threshold) & (b.cooldown_until[idx] <= t)
+        recharge = ((b.charge.take(idx) < cfg.low_charge_threshold)
+                    & (b.cooldown_until.take(idx) <= t))
         b.activity[idx] = np.where(recharge, RECHARGE, MOVE)
         mv = idx[~recharge]
         ux, uy = b.random_walk(mv, 0.4)
         self._toward_bots(mv, ux, uy)
-        cool = b.cooldown_until[mv] > t
+        cool = b.cooldown_until.take(mv) > t
         if np.count_nonzero(cool):
             vx = b.x[mv[cool]] - b.scatter_x[mv[cool]]
             vy = b.y[mv[cool]] - b.scatter_y[mv[cool]]
@@ -64,7 +65,7 @@ class LoneBots:
             ok = d > 1e-6
             ux[np.flatnonzero(cool)[ok]] = vx[ok] / d[ok]
             uy[np.flatnonzero(cool)[ok]] = vy[ok] / d[ok]
-        gm = b.support[mv] == GROUND
+        gm = b.support.take(mv) == GROUND
         if np.count_nonzero(gm):
             b.move_ground(mv[gm], ux[gm], uy[gm], cfg.speed.ground * dt)
         wm = mv[~gm]
@@ -83,7 +84,7 @@ class LoneBots:
             return
         at = np.full(len(b.x), -1)  # each bot's place among the linked ones (-1: none)
         at[linked] = np.arange(len(linked))
-        pos = at[mv]
+        pos = at.take(mv)
         # only a bot whose group holds others can detect one (a lone bot in a group of one
         # sees nobody in range: with min_size 2 that is every lone bot once swarms formed)
         ok = (pos >= 0) & (reg.grid_group[pos] >= 2)
