@@ -95,14 +95,14 @@ def _means(v: np.ndarray, start: np.ndarray, size: np.ndarray) -> np.ndarray:
     numbers in order (more pairwise), so runs that short are summed a position at a time,
     all together; longer ones one by one."""
     out = np.empty(len(size))
-    short = np.flatnonzero(size < 8)
+    short = (size < 8).nonzero()[0]
     at, n = start[short], size[short]
     acc = v[at]
     for j in range(1, int(n.max(initial=1))):
-        more = np.flatnonzero(n > j)
+        more = (n > j).nonzero()[0]
         acc[more] += v[at[more] + j]
     out[short] = acc / n
-    for i in np.flatnonzero(size >= 8).tolist():
+    for i in (size >= 8).nonzero()[0].tolist():
         out[i] = _mean(v[start[i] : start[i] + size[i]])
     return out
 
@@ -137,7 +137,7 @@ class Roster:
         if self.end + len(members) > len(self.flat):
             self._pack(len(members))
         self.flat[self.end : self.end + len(members)] = members
-        self.start[sids] = self.end + np.cumsum(sizes) - sizes
+        self.start[sids] = self.end + sizes.cumsum() - sizes
         self.size[sids] = sizes
         self.end += len(members)
 
@@ -387,7 +387,7 @@ class SwarmRegistry:
         # any member's group will do as its swarm's: a member elsewhere breaks the swarm
         ref = np.empty(self._next_id, np.int64)
         ref[sids] = labs
-        bad = sids[ref[sids] != labs]
+        bad = sids[ref.take(sids) != labs]
         swarm = self.bots.swarm
         missing = swarm[(swarm >= 0) & ~linked]
         if len(missing):
@@ -401,9 +401,9 @@ class SwarmRegistry:
         """Per group: nothing to do (exactly one whole swarm within bounds, or lone bots too
         few to form one)."""
         rule = self.rule
-        ref = sw_of[first]  # the swarm of each group's smallest node (-1: lone)
+        ref = sw_of.take(first)  # the swarm of each group's smallest node (-1: lone)
         mixed = np.zeros(len(first), bool)
-        mixed[lab[sw_of != ref[lab]]] = True
+        mixed[lab[sw_of != ref.take(lab)]] = True
         stable = ~mixed & np.where(ref >= 0, size <= rule.max_size, size < rule.min_size)
         if split:
             stable &= ~np.isin(ref, split)
@@ -415,16 +415,16 @@ class SwarmRegistry:
         form it from data computed for all of them at once."""
         rule = self.rule
         # only the bots of unstable groups, grouped by label (ascending index within each)
-        sel = np.flatnonzero(~stable[lab])
-        bots = idx[sel[np.argsort(lab[sel], kind="stable")]]
+        sel = (~stable.take(lab)).nonzero()[0]
+        bots = idx.take(sel.take(lab.take(sel).argsort(kind="stable")))
         n_g = size[~stable]
-        bounds = np.concatenate(([0], np.cumsum(n_g)))
+        bounds = np.concatenate(([0], n_g.cumsum()))
         lo, hi = bounds[:-1], bounds[1:]
         lone = np.maximum.reduceat(self.bots.swarm[bots], lo) < 0  # after the splits
         forming = lone & (n_g >= rule.min_size) & (n_g <= rule.max_size)
-        new = _NewSwarms(self, bots[np.repeat(forming, n_g)], n_g[forming], t)
+        new = _NewSwarms(self, bots[forming.repeat(n_g)], n_g[forming], t)
         # runs of groups that form swarms alternate with runs of groups to settle
-        edge = (np.flatnonzero(np.diff(forming.astype(np.int8))) + 1).tolist()
+        edge = (np.diff(forming.astype(np.int8)).nonzero()[0] + 1).tolist()
         lo_, hi_, k = lo.tolist(), hi.tolist(), 0
         for a, z in zip([0, *edge], [*edge, len(forming)], strict=True):
             if forming[a]:
@@ -483,13 +483,13 @@ class _NewSwarms:
         b = reg.bots
         self.reg, self.members, self.t = reg, members, t
         n = len(sizes)
-        group = np.repeat(np.arange(n), sizes)
-        start = np.cumsum(sizes) - sizes
+        group = np.arange(n).repeat(sizes)
+        start = sizes.cumsum() - sizes
         # the leader, as SwarmRegistry.elect makes it: earliest birth, lowest index on a tie
         leader = members[np.lexsort((members, b.born[members], group))[start]]
         sids = np.arange(reg._next_id, reg._next_id + n)
         reg._next_id += n
-        b.swarm[members] = np.repeat(sids, sizes)
+        b.swarm[members] = sids.repeat(sizes)
         self.sid_at, self.start_at, self.size = sids, start, sizes
         self.leader_at = leader
         self.sids, self.leader = sids.tolist(), leader.tolist()
