@@ -167,7 +167,7 @@ class Adversaries:
         """An index over the visible bots (cells as wide as the farthest reach: an
         adversary's nearest bot and its attack's victims are in its cell or a neighbouring
         one), and (distance, index into ``visible``) of each adversary's nearest."""
-        bx, by = self.bots.x[visible], self.bots.y[visible]
+        bx, by = self.bots.x.take(visible), self.bots.y.take(visible)
         bound = self._sense_bound
         index: SortedCells | CellGrid | TreeIndex = SortedCells(bx, by, self._reach)
         d, j, exact = index.nearest(self.x, self.y, bound)
@@ -220,7 +220,7 @@ class Adversaries:
         ready = (near & (t - self.last_attack >= self.attack_interval)).nonzero()[0]
         if not len(ready):
             return
-        x, y, r = self.x[ready], self.y[ready], self.attack_range[ready]
+        x, y, r = self.x.take(ready), self.y.take(ready), self.attack_range.take(ready)
         if len(ready) <= 2 or len(visible) < GRID_MIN_POINTS:
             # a loop over a few attacks costs less than the passes below
             self._attack_each(ready, grid.hits(x, y, r), visible, t)
@@ -228,24 +228,26 @@ class Adversaries:
         row, hit = grid.within(x, y, r)
         if not len(hit):
             return
-        victims = visible[hit]
-        attacker = ready[row]
+        victims = visible.take(hit)
+        attacker = ready.take(row)
         sv = np.sort(victims)
-        twice = bool((sv[1:] == sv[:-1]).any())  # a bot attacked by two adversaries
+        twice = bool(np.count_nonzero(sv[1:] == sv[:-1]))  # a bot attacked by two adversaries
         state = self.rng.bit_generator.state if twice else None
         # one draw of every kill chance is the draws one attack at a time, in the same
         # order, as long as no attack kills a bot a later one would hit
-        kill = self.rng.random(len(victims)) < self.kill_chance[attacker]
-        if twice and kill.any():  # it may: the attacks one at a time from the same draws
+        chance = self.kill_chance.take(attacker)
+        kill = self.rng.random(len(victims)) < chance
+        # it may: then the attacks one at a time from the same draws
+        if twice and np.count_nonzero(kill):
             self.rng.bit_generator.state = state
             self._attack_each(ready, grid.hits(x, y, r), visible, t)
             return
         b = self.bots
-        first = np.flatnonzero(np.concatenate(([True], row[1:] != row[:-1])))
+        first = np.concatenate(([True], row[1:] != row[:-1])).nonzero()[0]
         a = attacker[first]
         self.last_attack[a] = t
         self.attacks += len(a)
-        drain = self.attack_drain[attacker]
+        drain = self.attack_drain.take(attacker)
         if twice:  # each bot's drains in the order of the attacks, one attack at a time
             by = np.argsort(victims, kind="stable")
             v = victims[by]
@@ -257,7 +259,7 @@ class Adversaries:
                 b.drain(victims[sel], drain[sel])
         else:
             b.drain(victims, drain)
-        if not kill.any():
+        if not np.count_nonzero(kill):
             self.event_log.emit("attack", t, self.x[a], self.y[a], adversary=a,
                                 victims=np.diff(np.append(first, len(row))), killed=0)
             return

@@ -185,7 +185,7 @@ class Bots:
 
     def drain(self, idx: np.ndarray, amount: float | np.ndarray) -> None:
         """Remove ``amount`` of charge from the bots ``idx`` (never below zero)."""
-        self.charge[idx] = np.maximum(0.0, self.charge[idx] - amount)
+        self.charge[idx] = np.maximum(0.0, self.charge.take(idx) - amount)
 
     def energy(self, dt: float, irradiance: float, t: float) -> np.ndarray:
         """One tick of drain and solar gain; returns the bots that shut down this tick."""
