@@ -145,6 +145,6 @@ def test_points_by_cell_are_a_stable_argsort():
 
     rng = np.random.default_rng(4)
     for key in (rng.integers(0, 50, 3000), rng.integers(2**60, 2**62, 40).repeat(3)):
-        order, sk = _by_cell(key)
+        order, sk = _by_cell(key, int(key.max()) + 1)
         want = np.argsort(key, kind="stable")
         assert order.tolist() == want.tolist() and sk.tolist() == key[want].tolist()
