@@ -280,7 +280,7 @@ class TrajectorySampler:
 
         self._fold()
         b, a = self.bots, self.adversaries
-        i = np.flatnonzero(b.alive)
+        i = b.alive.nonzero()[0]
         sw = b.swarm[i]
         member = sw >= 0
         leaders = np.fromiter(map(_LEADER, self.registry.swarms.values()), np.int64)

@@ -378,7 +378,7 @@ class World:
         b, w = self.bots, self.scenario.wind
         if w.blow_off_chance <= 0 or not self.weather.high_winds(t):
             return
-        exposed = np.flatnonzero(b.alive & (b.support == WIRE) & (b.shelter_until <= t))
+        exposed = (b.alive & (b.support == WIRE) & (b.shelter_until <= t)).nonzero()[0]
         if not len(exposed):
             return
         p_tick = 1.0 - (1.0 - w.blow_off_chance) ** self.dt

@@ -113,11 +113,11 @@ class SlotUniforms:
         """One uniform for each of ``slots`` (distinct), the next of each slot's stream."""
         pos = self.pos[slots]
         empty = pos >= self.block
-        if empty.any():
+        if np.count_nonzero(empty):
             for s in slots[empty].tolist():
                 self.buf[s] = self.gens[s].random(self.block)
             pos[empty] = 0
-        u = self.buf[slots, pos]
+        u = self.buf.reshape(-1).take(slots * self.block + pos)  # buf[slots, pos], by flat take
         self.pos[slots] = pos + 1
         return u
 
@@ -449,7 +449,8 @@ class Population:
 
     def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Action labels of positions ``k`` in A(s) for state indices ``s``."""
-        return self.act_labels[s, k]
+        table = self.act_labels  # [s, k] by a flat take (cheaper than indexing by two arrays)
+        return table.reshape(-1).take(s * table.shape[1] + k)
 
     # -- the protocol --------------------------------------------------------------------
     def act(self, slots: np.ndarray, s: np.ndarray) -> np.ndarray:  # pragma: no cover
@@ -470,7 +471,7 @@ class Population:
         slots = np.asarray(slots, np.int64)
         if not len(slots):
             return
-        if not self.has_last[slots].all():
+        if np.count_nonzero(self.has_last[slots]) < len(slots):
             raise ParameterError("observe() for a slot that has not acted since its last observe")
         r = np.asarray(r, float)
         self._observe(slots, r, np.asarray(s_next, np.int64), pc, t, extra)

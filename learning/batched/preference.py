@@ -32,7 +32,7 @@ def softmax_draw(prefs: np.ndarray, outside_t: np.ndarray, n: np.ndarray, u: np.
     np.exp(c, out=c)  # Eq. 24, shifted by max p
     # the cumulative sum, left to right: each position is added to the sum before it, one
     # addition per element, as in the reference loop
-    np.cumsum(c, axis=0, out=c)
+    c.cumsum(axis=0, out=c)
     total = c[-1]
     target = u * total
     i = np.minimum((c <= target).sum(axis=0), n - 1)
@@ -40,8 +40,8 @@ def softmax_draw(prefs: np.ndarray, outside_t: np.ndarray, n: np.ndarray, u: np.
     # to a boundary, redo the row exactly as the reference does (math.exp, same loop)
     c -= target
     near = np.abs(c, out=c) <= 1e-12 * total
-    if near.any():
-        for j in np.flatnonzero(near.any(axis=0)).tolist():
+    if np.count_nonzero(near):
+        for j in near.any(axis=0).nonzero()[0].tolist():
             i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
     return i
 
@@ -67,11 +67,14 @@ class _Preference(Population):
         s = self.last_s[slots]
         k = self.last_k[slots]
         vals = self.last_vals.take(slots, axis=0)
-        rows = np.arange(len(slots))
-        new_p, r_ref = self._update(slots, s, k, r, s_next, vals[rows, k])
-        self.know["p"][slots, s, k] = new_p
+        # vals[rows, k] and p[slots, s, k] by flat positions (both tables are C-contiguous):
+        # cheaper than numpy's indexing by two or three arrays
+        at = np.arange(0, len(slots) * self.K, self.K) + k
+        flat_vals = vals.reshape(-1)
+        new_p, r_ref = self._update(slots, s, k, r, s_next, flat_vals.take(at))
+        self.know["p"].reshape(-1)[(slots * (self.S + 1) + s) * self.K + k] = new_p
         if self.p_at == "after":
-            vals[rows, k] = new_p
+            flat_vals[at] = new_p
         self._record(slots, s, k, vals, r, r_ref, pc, t, extra)
 
     def _update(self, slots, s, k, r, s_next, p_sa):  # pragma: no cover - abstract
