@@ -211,6 +211,33 @@ _PC_OF_DANGER = np.array([PC.NONE, PC.LIGHTNING, PC.HIGH_WINDS, PC.ADVERSARY], n
 _PC_EMF, _PC_LOW, _PC_TOWER = int(PC.EMF), int(PC.LOW_ENERGY), int(PC.TOWER)
 
 
+def _table4(low, mounted, lightning, high_winds, adversary, plenty_sun, tower, emf):
+    """Table 4 over boolean arrays of the eight conditions: (state codes, pc codes).
+
+    Dangers that cannot hold for the swarm's support are ignored (lightning and winds
+    need a wire, an adversary needs the ground), and lightning outranks high winds.
+    """
+    light = mounted & lightning
+    winds = mounted & ~light & high_winds
+    adv = ~mounted & adversary
+    danger = np.where(light, 1, np.where(winds, 2, np.where(adv, 3, 0)))
+    s = _LUT[low.astype(np.int64), mounted.astype(np.int64), danger,
+             plenty_sun.astype(np.int64), tower.astype(np.int64)]
+    pc = _PC_OF_DANGER[danger]
+    quiet = danger == 0
+    pc = np.where(quiet & emf, _PC_EMF, pc)
+    quiet = quiet & ~emf
+    pc = np.where(quiet & low, _PC_LOW, np.where(quiet & tower, _PC_TOWER, pc))
+    return s, pc
+
+
+# Table 4 for every combination of the eight conditions, by a code whose bit i is the
+# i-th condition (as states_of takes them): one lookup per swarm instead of some twenty
+# array operations
+_CODE_BITS = ((np.arange(256) >> np.arange(8)[:, None]) & 1).astype(bool)
+_S_OF_CODE, _PC_OF_CODE = _table4(*_CODE_BITS)
+
+
 def states_of(
     low: np.ndarray,
     mounted: np.ndarray,
@@ -221,31 +248,14 @@ def states_of(
     tower: np.ndarray,
     emf: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Table 4 for many swarms at once: (state codes, proximate-cause codes).
-
-    Dangers that cannot hold for the swarm's support are ignored (lightning and winds
-    need a wire, an adversary needs the ground), and lightning outranks high winds.
-    """
-    mounted = np.asarray(mounted, bool)
-    low = np.asarray(low, bool)
-    light = mounted & np.asarray(lightning, bool)
-    winds = mounted & ~light & np.asarray(high_winds, bool)
-    adv = ~mounted & np.asarray(adversary, bool)
-    danger = np.where(light, 1, np.where(winds, 2, np.where(adv, 3, 0)))
-    s = _LUT[
-        low.astype(np.int64),
-        mounted.astype(np.int64),
-        danger,
-        np.asarray(plenty_sun, bool).astype(np.int64),
-        np.asarray(tower, bool).astype(np.int64),
-    ]
-    pc = _PC_OF_DANGER[danger]
-    quiet = danger == 0
-    if emf is not None:
-        pc = np.where(quiet & np.asarray(emf, bool), _PC_EMF, pc)
-        quiet = quiet & ~np.asarray(emf, bool)
-    pc = np.where(quiet & low, _PC_LOW, np.where(quiet & np.asarray(tower, bool), _PC_TOWER, pc))
-    return s, pc
+    """Table 4 for many swarms at once: (state codes, proximate-cause codes), as
+    :func:`_table4` gives them, looked up by the code of the conditions."""
+    if emf is None:
+        emf = np.zeros(np.shape(low), bool)
+    conds = np.array([low, mounted, lightning, high_winds, adversary, plenty_sun, tower, emf],
+                     bool)
+    code = np.packbits(conds, axis=0, bitorder="little")[0]
+    return _S_OF_CODE.take(code), _PC_OF_CODE.take(code)
 
 
 def state_of(
@@ -282,8 +292,10 @@ def rewards(low: np.ndarray, action: np.ndarray, effective: np.ndarray) -> np.nd
             mounted, or avoided the hazard of the swarm's danger state).  Ignored for
             search and the "everything else" actions.
     """
-    eff = np.asarray(effective, bool).astype(np.intp)
-    return np.where(np.asarray(low, bool), R_LOW, _REWARD[np.asarray(action), eff])
+    eff = np.asarray(effective, bool).view(np.uint8)
+    # _REWARD[action, eff] by a flat take (cheaper than indexing by two arrays)
+    below = _REWARD.reshape(-1).take(np.asarray(action) * 2 + eff)
+    return np.where(np.asarray(low, bool), R_LOW, below)
 
 
 def reward(*, low: bool, action: int, effective: bool) -> float:
