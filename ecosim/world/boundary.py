@@ -212,7 +212,7 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
     if len(actions) > 16:  # many swarms: one table lookup finds any illegal action
-        legal = _IS_LEGAL[batch.s, actions.clip(0, _OUTSIDE)]
+        legal = _IS_LEGAL[batch.s, np.minimum(np.maximum(actions, 0), _OUTSIDE)]
         if np.count_nonzero(legal) == len(legal):
             return
     for i, (s, a) in enumerate(zip(batch.s.tolist(), actions.tolist())):

@@ -200,14 +200,14 @@ class DecisionStep:
         # one grouping of the swarms and of their members by their part in the effects
         # (instead of a mask and its indices per effect); the members of a part are
         # looked up only when some swarm plays it (most ticks: the ground crawl alone)
-        # the [row, column] lookups by a flat take (cheaper than indexing by two arrays)
+        # [row, column] lookups by a flat take where cheaper than indexing by two arrays
         role = _ROLE.reshape(-1).take(acts + 13 * p.mounted)
         sw = _Groups(role, _N_ROLES)
         member_role = _MEMBER_ROLE.reshape(-1).take(role.take(p.seg) * 3 + b.support.take(p.mem))
         mem = _Groups(member_role, _N_ROLES, sort=False)
         b.activity[p.mem] = _ACTIVITY[acts][p.seg]
         # avoid-hazard actions are effective in the danger they avoid
-        effective = _AVOIDED.reshape(-1).take(acts * _AVOIDED.shape[1] + p.pc)
+        effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
         for until, role_ in ((b.hidden_until, _HIDE), (b.shelter_until, _SHELTER)):
             if len(sw[role_]) and len(members := mem[role_]):

@@ -292,10 +292,8 @@ def rewards(low: np.ndarray, action: np.ndarray, effective: np.ndarray) -> np.nd
             mounted, or avoided the hazard of the swarm's danger state).  Ignored for
             search and the "everything else" actions.
     """
-    eff = np.asarray(effective, bool).view(np.uint8)
-    # _REWARD[action, eff] by a flat take (cheaper than indexing by two arrays)
-    below = _REWARD.reshape(-1).take(np.asarray(action) * 2 + eff)
-    return np.where(np.asarray(low, bool), R_LOW, below)
+    eff = np.asarray(effective, bool).astype(np.intp)
+    return np.where(np.asarray(low, bool), R_LOW, _REWARD[np.asarray(action), eff])
 
 
 def reward(*, low: bool, action: int, effective: bool) -> float:

@@ -117,7 +117,7 @@ class SlotUniforms:
             for s in slots[empty].tolist():
                 self.buf[s] = self.gens[s].random(self.block)
             pos[empty] = 0
-        u = self.buf.reshape(-1).take(slots * self.block + pos)  # buf[slots, pos], by flat take
+        u = self.buf[slots, pos]
         self.pos[slots] = pos + 1
         return u
 
@@ -449,8 +449,7 @@ class Population:
 
     def labels(self, s: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Action labels of positions ``k`` in A(s) for state indices ``s``."""
-        table = self.act_labels  # [s, k] by a flat take (cheaper than indexing by two arrays)
-        return table.reshape(-1).take(s * table.shape[1] + k)
+        return self.act_labels[s, k]
 
     # -- the protocol --------------------------------------------------------------------
     def act(self, slots: np.ndarray, s: np.ndarray) -> np.ndarray:  # pragma: no cover

@@ -67,14 +67,11 @@ class _Preference(Population):
         s = self.last_s[slots]
         k = self.last_k[slots]
         vals = self.last_vals.take(slots, axis=0)
-        # vals[rows, k] and p[slots, s, k] by flat positions (both tables are C-contiguous):
-        # cheaper than numpy's indexing by two or three arrays
-        at = np.arange(0, len(slots) * self.K, self.K) + k
-        flat_vals = vals.reshape(-1)
-        new_p, r_ref = self._update(slots, s, k, r, s_next, flat_vals.take(at))
-        self.know["p"].reshape(-1)[(slots * (self.S + 1) + s) * self.K + k] = new_p
+        rows = np.arange(len(slots))
+        new_p, r_ref = self._update(slots, s, k, r, s_next, vals[rows, k])
+        self.know["p"][slots, s, k] = new_p
         if self.p_at == "after":
-            flat_vals[at] = new_p
+            vals[rows, k] = new_p
         self._record(slots, s, k, vals, r, r_ref, pc, t, extra)
 
     def _update(self, slots, s, k, r, s_next, p_sa):  # pragma: no cover - abstract
