@@ -113,7 +113,7 @@ class SlotUniforms:
         """One uniform for each of ``slots`` (distinct), the next of each slot's stream."""
         pos = self.pos[slots]
         empty = pos >= self.block
-        if empty.any():
+        if np.count_nonzero(empty):
             for s in slots[empty].tolist():
                 self.buf[s] = self.gens[s].random(self.block)
             pos[empty] = 0
@@ -470,7 +470,7 @@ class Population:
         slots = np.asarray(slots, np.int64)
         if not len(slots):
             return
-        if not self.has_last[slots].all():
+        if np.count_nonzero(self.has_last[slots]) < len(slots):
             raise ParameterError("observe() for a slot that has not acted since its last observe")
         r = np.asarray(r, float)
         self._observe(slots, r, np.asarray(s_next, np.int64), pc, t, extra)

@@ -32,7 +32,7 @@ def softmax_draw(prefs: np.ndarray, outside_t: np.ndarray, n: np.ndarray, u: np.
     np.exp(c, out=c)  # Eq. 24, shifted by max p
     # the cumulative sum, left to right: each position is added to the sum before it, one
     # addition per element, as in the reference loop
-    np.cumsum(c, axis=0, out=c)
+    c.cumsum(axis=0, out=c)
     total = c[-1]
     target = u * total
     i = np.minimum((c <= target).sum(axis=0), n - 1)
@@ -40,8 +40,8 @@ def softmax_draw(prefs: np.ndarray, outside_t: np.ndarray, n: np.ndarray, u: np.
     # to a boundary, redo the row exactly as the reference does (math.exp, same loop)
     c -= target
     near = np.abs(c, out=c) <= 1e-12 * total
-    if near.any():
-        for j in np.flatnonzero(near.any(axis=0)).tolist():
+    if np.count_nonzero(near):
+        for j in near.any(axis=0).nonzero()[0].tolist():
             i[j] = sample_softmax(prefs[j, : n[j]].tolist(), float(u[j]))
     return i
 
