@@ -121,7 +121,6 @@ PARQUET_OPTIONS: dict[str, Any] = {
 }
 
 
-
 class WriterError(EcosimError, RuntimeError):
     """The writer process failed or died; the files it finished stay valid."""
 

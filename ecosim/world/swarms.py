@@ -45,7 +45,6 @@ __all__ = ["Roster", "Swarm", "SwarmRegistry", "gather"]
 _ID = attrgetter("id")
 
 
-
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
     each component's smallest node).
