@@ -73,6 +73,16 @@ def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     return (order < len(q)).nonzero()[0] - np.arange(len(q))
 
 
+def _rows_around(sk: np.ndarray, west: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(place, point in sorted order) for every point of sorted cell keys ``sk`` in the
+    three rows of three cells that start at ``west`` (3, m: below, at, above each of m
+    places), each row a run of ``sk``.  Laid out (3, m), so that numpy's inner loops run
+    along the places; each row's points come by cell."""
+    lo = sk.searchsorted(west)  # the methods: numpy's functions add a dispatch
+    which, q = ranges(lo.ravel(), (sk.searchsorted(west + 3) - lo).ravel())
+    return which % west.shape[1], q
+
+
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
     """``idx`` (ascending by ``place``) as one array per place ``0 .. n-1``."""
     bounds = place.searchsorted(np.arange(n + 1)).tolist()
@@ -143,14 +153,9 @@ class CellGrid:
 
     def _around(self, cell_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, point in sorted order) for every point in the nine cells around each of
-        ``cell_keys``: three rows of three consecutive cells, each row a run of the sorted
-        points.  Laid out (3, m), so that numpy's inner loops run along the m places: rows
-        come in no order, but each row's points come by cell, as the callers' stable sorts
-        by row expect."""
-        west = cell_keys + np.array([[-self.nx - 1], [-1], [self.nx - 1]])  # (3, m)
-        lo = self.sk.searchsorted(west)  # the methods: numpy's functions add a dispatch
-        which, q = ranges(lo.ravel(), (self.sk.searchsorted(west + 3) - lo).ravel())
-        return which % len(cell_keys), q
+        ``cell_keys`` (:func:`_rows_around`): rows come in no order, but each row's points
+        come by cell, as the callers' stable sorts by row expect."""
+        return _rows_around(self.sk, cell_keys + np.array([[-self.nx - 1], [-1], [self.nx - 1]]))
 
     def _ground_keys(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The level-0 cell of each place (places beyond the grid: an edge cell, whose
@@ -263,10 +268,7 @@ class SortedCells:
         """(place, point in sorted order, squared distance) for every point in the nine
         cells around each place, by row (below, at, above) then place.  Laid out (3, m), so
         that numpy's inner loops run along the m places."""
-        west = _WEST + self._key(x, y)
-        lo = self.keys.searchsorted(west)  # the methods: numpy's functions add a dispatch
-        which, q = ranges(lo.ravel(), (self.keys.searchsorted(west + 3) - lo).ravel())
-        place = which % len(x)
+        place, q = _rows_around(self.keys, _WEST + self._key(x, y))
         dx, dy = x.take(place) - self.xs.take(q), y.take(place) - self.ys.take(q)
         return place, q, dx * dx + dy * dy
 
