@@ -163,7 +163,7 @@ class _Channel:
             parts.append(d)
             if n % 8:
                 parts.append(self._PAD[:8 - n % 8])
-        body = sum(len(p) if isinstance(p, bytes) else p.nbytes for p in parts)
+        body = 8 * len(sizes) + sum(n + -n % 8 for n in sizes)  # the size table, padded parts
         self._send_all([self._PREFIX.pack(len(bufs), body), *parts])
 
     def _send_all(self, parts: list[Any]) -> None:
@@ -485,7 +485,6 @@ class _EpisodeFiles:
         self._pool: ThreadPoolExecutor | None = None  # the fsync threads, kept for the run
         self._run: dict[str, pa.Array] = {}  # the run columns, sliced to each episode
         self._key: dict[str, Any] = {}  # the run values they hold
-        self._held = 0  # rows of the run columns held
         self._columns: tuple[list[str], list[pa.DataType]] = ([], [])  # the ethogram's own
 
     # -- tables --------------------------------------------------------------------------
@@ -514,10 +513,11 @@ class _EpisodeFiles:
         columns or run values change, or when an episode is longer than those held."""
         key = self._run_values(metadata)
         types = [a.type for a in arrays]
+        held = len(self._run[RUN_COLUMNS[0]]) if self._run else 0  # rows of the run columns
         if (self._schema is None or key != self._key or (names, types) != self._columns
-                or self._held < n):
-            self._held = max(n, 2 * self._held)
-            probe = with_run_columns(pa.table({"_": pa.nulls(self._held, pa.int8())}), **key)
+                or held < n):
+            probe = with_run_columns(pa.table({"_": pa.nulls(max(n, 2 * held), pa.int8())}),
+                                     **key)
             self._run = {k: probe.column(k).combine_chunks() for k in RUN_COLUMNS}
             self._key, self._columns = key, (names, types)
             self._schema = pa.schema([*(probe.schema.field(k) for k in RUN_COLUMNS),
