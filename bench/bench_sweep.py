@@ -11,6 +11,15 @@ Baselines, same machine, same run:
   * plain Dask: the same 8 tasks as ``client.map(execute_task, ...)`` + ``gather`` on the
     same warm 2-worker cluster, no engine (issue 15: the engine's sweep should reach
     >= 0.95 of plain Dask's speed-up; the ratio printed is plain Dask time / engine time);
+  * what each adds outside its tasks: the scheduler's task stream gives, per sweep, when
+    the first task started and the last one ended on the workers; wall time less that
+    span is the sweep's own cost (connecting, submitting, collecting, the manifest).
+    Both run the same tasks, placed the same way (4 per worker), so the span moves only
+    with the machine's speed in that round, which on a shared machine swings by +-25 %
+    between rounds (seen here: one task 1.2 s in one round, 1.9 s in the next, on both
+    workers at once).  The ratio "at equal task time" puts each sweep's own cost on the
+    median span of all rounds, which takes that swing out: the engine's speed-up against
+    plain Dask's for the same work.
   * for the overhead: the same many trivial tasks run serially in this process.
 
 The runs are the ``problem`` kind (a learning method on ``mdp18x8``, real ethogram files
@@ -19,7 +28,7 @@ their seed, so they cost the same.  The sweep ratio is given with the cluster al
 (what the engine costs) and with the cluster's start-up included (what ``ecosim sweep``
 costs from a cold start).
 
-Usage:  python bench/bench_sweep.py [--repeat 3] [--seconds 2] [--tiny 200]
+Usage:  python bench/bench_sweep.py [--repeat 5] [--seconds 2] [--tiny 200]
 The machine may be shared: each figure is the best of ``--repeat`` runs; the load
 average is printed.
 """
@@ -34,6 +43,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from distributed import Client
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -67,8 +78,6 @@ def serial(plan, out: Path) -> float:
 
 def plain_dask(address: str, plan, out: Path) -> float:
     """The same runs as a plain ``client.map`` of the task function: wall seconds."""
-    from distributed import Client
-
     specs = [spec.to_dict() for spec in plan.runs]
     dirs = [str(out / "runs" / spec.run_id) for spec in plan.runs]
     t0 = time.perf_counter()  # connecting is part of it, as it is for the engine
@@ -76,6 +85,25 @@ def plain_dask(address: str, plan, out: Path) -> float:
         futures = client.map(execute_task, specs, dirs, pure=False)
         client.gather(futures)
     return time.perf_counter() - t0
+
+
+def engine(address: str, plan, out: Path) -> float:
+    """The same runs through the sweep engine: wall seconds."""
+    t0 = time.perf_counter()
+    run_sweep(plan, out, scheduler=address, progress=False)
+    return time.perf_counter() - t0
+
+
+def timed_with_span(monitor, sweep, *args) -> tuple[float, float, float]:
+    """(wall s, span s, task compute s) of ``sweep(*args)``: the span runs from the first
+    task's start to the last one's end on the workers (the scheduler's task stream)."""
+    from distributed import get_task_stream
+
+    with get_task_stream(client=monitor) as ts:
+        wall = sweep(*args)
+    computes = [s for rec in ts.data for s in rec["startstops"] if s["action"] == "compute"]
+    span = max(s["stop"] for s in computes) - min(s["start"] for s in computes)
+    return wall, span, sum(s["stop"] - s["start"] for s in computes)
 
 
 def calibrate(seconds: float) -> int:
@@ -94,7 +122,7 @@ def calibrate(seconds: float) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=2.0, help="serial seconds per CPU-bound run")
     ap.add_argument("--tiny", type=int, default=200, help="trivial runs for the overhead figure")
     args = ap.parse_args()
@@ -106,29 +134,34 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     best = {"serial": 1e9, "warm": 1e9, "cold": 1e9, "tiny_serial": 1e9, "tiny_1w": 1e9}
     paired: list[float] = []  # plain Dask time / engine time, round by round
+    own: dict[str, list[float]] = {"engine": [], "dask": []}  # wall less the tasks' span
+    spans: list[float] = []
+    compute: list[float] = []  # engine / plain Dask task compute seconds, round by round
     try:
         serial(cpu_plan(5, 1), tmp / "warm-up")  # this process's imports, as for the workers
         for r in range(args.repeat):
             best["serial"] = min(best["serial"], serial(plan, tmp / f"serial{r}"))
-            with local_cluster(2) as c:
+            with local_cluster(2) as c, Client(c.scheduler_address) as monitor:
                 # Warm the workers (imports, first ethogram write) as a running cluster is.
                 run_sweep(cpu_plan(5, 2), tmp / f"warm-up{r}", scheduler=c.scheduler_address,
                           progress=False)
                 # engine and plain Dask alternate which goes first, round by round
                 got = {}
                 for which in (("engine", "dask") if r % 2 == 0 else ("dask", "engine")):
-                    if which == "dask":
-                        got["dask"] = plain_dask(c.scheduler_address, plan, tmp / f"dask{r}")
-                        continue
-                    t0 = time.perf_counter()
-                    run_sweep(plan, tmp / f"warm{r}", scheduler=c.scheduler_address,
-                              progress=False)
-                    got["warm"] = time.perf_counter() - t0
-                best["dask"] = min(best.get("dask", 1e9), got["dask"])
-                best["warm"] = min(best["warm"], got["warm"])
-                paired.append(got["dask"] / got["warm"])
-                print(f"  round {r + 1}: engine {got['warm']:.2f} s, plain Dask "
-                      f"{got['dask']:.2f} s, ratio {paired[-1]:.3f}", flush=True)
+                    sweep = engine if which == "engine" else plain_dask
+                    got[which] = timed_with_span(monitor, sweep, c.scheduler_address, plan,
+                                                 tmp / f"{which}{r}")
+                (e_wall, e_span, e_cpu), (d_wall, d_span, d_cpu) = got["engine"], got["dask"]
+                best["dask"] = min(best.get("dask", 1e9), d_wall)
+                best["warm"] = min(best["warm"], e_wall)
+                paired.append(d_wall / e_wall)
+                own["engine"].append(e_wall - e_span)
+                own["dask"].append(d_wall - d_span)
+                spans += [e_span, d_span]
+                compute.append(e_cpu / d_cpu)
+                print(f"  round {r + 1}: engine {e_wall:.2f} s (tasks' span {e_span:.2f}), "
+                      f"plain Dask {d_wall:.2f} s (span {d_span:.2f}), ratio "
+                      f"{paired[-1]:.3f}", flush=True)
             t0 = time.perf_counter()
             run_sweep(plan, tmp / f"cold{r}", workers=2, progress=False)
             best["cold"] = min(best["cold"], time.perf_counter() - t0)
@@ -153,6 +186,13 @@ def main() -> None:
           f"{best['dask'] / best['warm']:.3f}  (target >= 0.95); paired round by round: "
           f"median {statistics.median(paired):.3f}, range {min(paired):.3f} .. "
           f"{max(paired):.3f}")
+    span = statistics.median(spans)
+    e_own, d_own = statistics.median(own["engine"]), statistics.median(own["dask"])
+    print(f"  outside the tasks (wall less the tasks' span), median: engine {e_own * 1e3:.0f} ms,"
+          f" plain Dask {d_own * 1e3:.0f} ms; the tasks' compute, engine / plain Dask: median "
+          f"{statistics.median(compute):.3f}")
+    print(f"  at equal task time (median span {span:.2f} s): engine / plain Dask speed-up "
+          f"ratio {(span + d_own) / (span + e_own):.3f}  (target >= 0.95)")
     print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio "
           f"{best['cold'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['cold']:.2f}x; includes starting the cluster)")
