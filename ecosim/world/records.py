@@ -19,7 +19,6 @@ The columns are documented in docs/ecosystem.md ("What a run records").
 from __future__ import annotations
 
 from collections.abc import Callable
-from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -44,7 +43,6 @@ __all__ = [
 ]
 
 LONE_STATE = int(State.ALONE)  # Table 4: not in a swarm (17)
-_LEADER = attrgetter("leader")
 
 #: Event columns beyond ``t``, ``kind``, ``x``, ``y`` (all nullable), with their types.
 EVENT_COLUMNS: dict[str, pa.DataType] = {
@@ -248,20 +246,20 @@ class TrajectorySampler:
             self._fold()
 
     def _fold(self) -> None:
-        """Apply the decisions since the last sample, the latest per swarm winning."""
+        """Apply the decisions since the last sample in order, so the latest per swarm
+        wins (a swarm decides at most once per call of :meth:`decided`)."""
         if not self._decided:
             return
-        ids, s, a = (np.concatenate(parts)[::-1] for parts in zip(*self._decided))
-        self._decided.clear()
-        if not len(ids):
-            return
-        ids, last = np.unique(ids, return_index=True)
-        if ids[-1] >= len(self._state) - 1:
-            grow = max(int(ids[-1]) + 2, 2 * len(self._state)) - len(self._state)
+        top = max((int(ids.max()) for ids, _, _ in self._decided if len(ids)), default=-1)
+        if top >= len(self._state) - 1:
+            grow = max(top + 2, 2 * len(self._state)) - len(self._state)
             self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])
             self._action = np.concatenate([self._action, np.full(grow, -1, np.int8)])
-        self._state[ids] = s[last]
-        self._action[ids] = a[last]
+        state, action = self._state, self._action
+        for ids, s, a in self._decided:
+            state[ids] = s
+            action[ids] = a
+        self._decided.clear()
 
     def _run(self):
         k = 0
@@ -283,15 +281,14 @@ class TrajectorySampler:
         i = b.alive.nonzero()[0]
         sw = b.swarm[i]
         member = sw >= 0
-        leaders = np.fromiter(map(_LEADER, self.registry.swarms.values()), np.int64)
-        is_leader = np.zeros(b.n, bool)
-        is_leader[leaders[leaders >= 0]] = True
+        # a member leads when its swarm's leader (the roster's, by swarm id) is itself
+        is_leader = member & (self.registry.roster.leader.take(sw, mode="wrap") == i)
         known = np.where(sw < len(self._state), sw, -1)  # -1: the sentinel, never decided
         act = b.activity[i]
         dormant = b.dormant[i]
         lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
         self._chunks.append((
-            t, b.uid[i], b.x[i], b.y[i], b.z[i], b.support[i], sw, is_leader[i], b.charge[i],
+            t, b.uid[i], b.x[i], b.y[i], b.z[i], b.support[i], sw, is_leader, b.charge[i],
             np.where(member, self._state[known], LONE_STATE),
             np.where(member, self._action[known], lone_action), dormant,
             a.pop.copy(), a.x.copy(), a.y.copy(),
