@@ -27,8 +27,15 @@ shares its core, often the simulation, and the others' load moves each run's wal
 by tens of per cent.  So the wall median needs many rounds, and the CPU and instruction
 figures are the ones that compare two versions.
 
+With ``--command`` it times instead the whole command, ``ecosim run scenarios/storm.yaml``
+as a user types it (interpreter start, imports, the run, the summary and summary.png),
+with ``--set output.ethograms=false --set output.trajectory_interval=0`` for "off": the
+same writing costs a smaller share of that, since start-up and the picture cost the same
+either way.  The runner's figure above is the one the issue's target is held to.
+
 Usage:  python bench/bench_write_cost.py [--rounds 6] [--duration 300] [--scenario ...]
         python bench/bench_write_cost.py --instructions [--duration 60]
+        python bench/bench_write_cost.py --command [--rounds 10]
 """
 
 from __future__ import annotations
@@ -95,6 +102,46 @@ def spawn(scenario: str, duration: float, write: bool) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def command(scenario: str, duration: float, write: bool) -> dict:
+    """``ecosim run`` as a user runs it, in a fresh process: wall and CPU seconds (it and
+    its children, the writer among them)."""
+    off = [] if write else ["--set", "output.ethograms=false",
+                            "--set", "output.trajectory_interval=0"]
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "ecosim", "run", scenario, "--out", d, "-q",
+               "--duration", str(duration), *off]
+        before = os.times()
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        wall = time.perf_counter() - t0
+        after = os.times()
+    if res.returncode:
+        raise SystemExit(f"ecosim run failed:\n{res.stderr[-2000:]}")
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    return {"wall": wall, "cpu": cpu}
+
+
+def command_main(a: argparse.Namespace) -> None:
+    print(f"# write cost of the whole command  ecosim run {Path(a.scenario).name} "
+          f"--duration {a.duration:g}, {a.rounds} rounds; load average "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    wall, cpu = [], []
+    for r in range(a.rounds):
+        order = (True, False) if r % 2 == 0 else (False, True)
+        got = {w: command(a.scenario, a.duration, w) for w in order}
+        on, off = got[True], got[False]
+        wall.append(on["wall"] / off["wall"] - 1)
+        cpu.append(on["cpu"] / off["cpu"] - 1)
+        print(f"  round {r + 1}: on {on['wall']:.2f} s wall, {on['cpu']:.2f} CPU s | off "
+              f"{off['wall']:.2f} s wall, {off['cpu']:.2f} CPU s")
+    print(f"whole command, median of {a.rounds}: wall {100 * statistics.median(wall):+.1f} % "
+          f"(range {100 * min(wall):+.1f} .. {100 * max(wall):+.1f}), CPU "
+          f"{100 * statistics.median(cpu):+.1f} % (range {100 * min(cpu):+.1f} .. "
+          f"{100 * max(cpu):+.1f})")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+
+
 def instructions(scenario: str, duration: float, write: bool) -> tuple[int, int]:
     """Instructions of the simulation process and of its forked writer (callgrind's
     counts for each pid; the writer's includes the runner's up to the fork)."""
@@ -138,6 +185,8 @@ def main() -> None:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "storm.yaml"))
     ap.add_argument("--instructions", action="store_true",
                     help="count the simulation process's instructions (valgrind) instead")
+    ap.add_argument("--command", action="store_true",
+                    help="time the whole `ecosim run` command instead of the runner")
     ap.add_argument("--child", choices=["0", "1"], help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child is not None:
@@ -145,6 +194,9 @@ def main() -> None:
         return
     if a.instructions:
         count_main(a)
+        return
+    if a.command:
+        command_main(a)
         return
     print(f"# write cost  {Path(a.scenario).name}, {a.duration:g} s, {a.rounds} rounds; "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
