@@ -28,9 +28,11 @@ their seed, so they cost the same.  The sweep ratio is given with the cluster al
 (what the engine costs) and with the cluster's start-up included (what ``ecosim sweep``
 costs from a cold start).
 
-Usage:  python bench/bench_sweep.py [--repeat 5] [--seconds 2] [--tiny 200]
+Usage:  python bench/bench_sweep.py [--repeat 6] [--seconds 2] [--tiny 200]
 The machine may be shared: each figure is the best of ``--repeat`` runs; the load
-average is printed.
+average is printed.  The engine and plain Dask take turns going first, round by round
+(the second sweep on a cluster was the slower one in most rounds here), so an even
+``--repeat`` gives each the first place equally often.
 """
 
 from __future__ import annotations
@@ -122,7 +124,7 @@ def calibrate(seconds: float) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=6)
     ap.add_argument("--seconds", type=float, default=2.0, help="serial seconds per CPU-bound run")
     ap.add_argument("--tiny", type=int, default=200, help="trivial runs for the overhead figure")
     args = ap.parse_args()
