@@ -32,7 +32,7 @@ from __future__ import annotations
 import os
 import sys
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -100,7 +100,7 @@ _MIX_L, _MIX_R, _XSHIFT = 0xCA01F9DD, 0x4973F715, 16
 def _words(value: object) -> list[int]:
     """``value`` (an int or a sequence of them) as SeedSequence reads it: 32-bit words,
     least significant first, per int."""
-    items = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    items: Iterable[Any] = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
     out: list[int] = []
     for v in map(int, items):
         out.append(v & _M32)
