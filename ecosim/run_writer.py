@@ -53,6 +53,7 @@ unsafe.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import gc
 import math
@@ -66,6 +67,7 @@ import subprocess
 import sys
 import time
 import traceback
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import wait as wait_all
 from pathlib import Path
@@ -208,6 +210,22 @@ class _Channel:
         self.sock.close()
 
 
+@contextlib.contextmanager
+def _group_signals_blocked() -> Iterator[None]:
+    """Hold the group's signals back while a writer process is started.
+
+    The child inherits the mask and unblocks them only once it ignores them
+    (:func:`ecosim._writer_main.ignore_group_signals`), so none reaches it first; the
+    runner gets any that came when the block ends.  A forked child never leaves the
+    block: it exits inside it.
+    """
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def _start_process(sock: socket.socket) -> subprocess.Popen:
     """The writer process, holding ``sock``; started with the group's signals blocked."""
     fd = sock.fileno()
@@ -215,13 +233,10 @@ def _start_process(sock: socket.socket) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": _ROOT + (os.pathsep + path if path else "")}
     # malloc's pool, not mimalloc's: the writer's peak RSS at 10,000 bots 176 -> 135 MB
     env.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
-    try:  # the child ignores them before unblocking; here they wait for the line below
+    with _group_signals_blocked():
         return subprocess.Popen(  # noqa: S603 - this interpreter, our module, our descriptor
             [sys.executable, "-m", "ecosim._writer_main", str(fd)],
             pass_fds=(fd,), env=env, stdin=subprocess.DEVNULL)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 class _Forked:
@@ -258,25 +273,20 @@ def _fork_process(sock: socket.socket, ours: socket.socket) -> _Forked:
     """The writer process as a fork of this one (no start-up: the modules are loaded)."""
     from ecosim._writer_main import ignore_group_signals
 
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
-    try:
+    with _group_signals_blocked():
         pid = os.fork()
-    except BaseException:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-        raise
-    if pid == 0:  # the writer: never returns into the runner's code
-        code = 1
-        try:
-            gc.freeze()  # the runner's objects stay out of its collections (and uncopied)
-            ours.close()  # only the runner holds it: its death is our end of file
-            ignore_group_signals()
-            child_main(sock.detach())
-            code = 0
-        except BaseException:  # noqa: BLE001 - shown, then the writer's exit status says so
-            traceback.print_exc()
-        finally:
-            os._exit(code)
-    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        if pid == 0:  # the writer: never returns into the runner's code
+            code = 1
+            try:
+                gc.freeze()  # the runner's objects stay out of its collections (and uncopied)
+                ours.close()  # only the runner holds it: its death is our end of file
+                ignore_group_signals()
+                child_main(sock.detach())
+                code = 0
+            except BaseException:  # noqa: BLE001 - shown, then the writer's exit status says so
+                traceback.print_exc()
+            finally:
+                os._exit(code)
     return _Forked(pid)
 
 
