@@ -18,13 +18,19 @@ import signal
 import sys
 
 
+#: The signals a process group gets from Ctrl-C, ``timeout`` or a batch scheduler; the
+#: runner blocks them while it starts us (:mod:`ecosim.run_writer` takes them from here,
+#: where they are at hand before the writer's imports, and cost none).
+GROUP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+
 def ignore_group_signals() -> None:
-    """SIGINT and SIGTERM are the runner's to handle (Ctrl-C, ``timeout`` and batch
-    schedulers signal the whole process group): the runner started us with both blocked,
+    """The :data:`GROUP_SIGNALS` are the runner's to handle (Ctrl-C, ``timeout`` and batch
+    schedulers signal the whole process group): the runner started us with them blocked,
     so none can arrive before they are ignored here."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in GROUP_SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, GROUP_SIGNALS)
 
 
 def _learning_without_its_init() -> None:

@@ -127,8 +127,6 @@ class WriterError(EcosimError, RuntimeError):
     """The writer process failed or died; the files it finished stay valid."""
 
 
-#: The signals a process group gets from Ctrl-C, ``timeout`` or a batch scheduler.
-_GROUP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 #: Folder holding the ``ecosim`` and ``learning`` packages, first on the child's path.
 _ROOT = str(Path(__file__).resolve().parents[1])
 
@@ -219,7 +217,11 @@ def _group_signals_blocked() -> Iterator[None]:
     runner gets any that came when the block ends.  A forked child never leaves the
     block: it exits inside it.
     """
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _GROUP_SIGNALS)
+    # imported here, in the runner: a fresh writer runs that module as __main__, and an
+    # import at the top would load it a second time (~2.6 M instructions of its start-up)
+    from ecosim._writer_main import GROUP_SIGNALS
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, GROUP_SIGNALS)
     try:
         yield
     finally:
