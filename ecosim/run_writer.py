@@ -256,12 +256,38 @@ class _Forked:
         return self.returncode
 
     def wait(self, timeout: float | None = None) -> int:
-        end = None if timeout is None else time.monotonic() + timeout
-        while self.poll() is None:
-            if end is not None and time.monotonic() > end:
-                raise subprocess.TimeoutExpired(f"writer {self.pid}", timeout or 0.0)
-            time.sleep(0.005)
-        return self.returncode  # type: ignore[return-value]  # set by poll
+        """The exit code (``-N``: killed by signal N); blocks in ``waitpid`` until then, or
+        raises :class:`subprocess.TimeoutExpired` after ``timeout`` seconds."""
+        if self.returncode is None:
+            if timeout is None:
+                _, status = os.waitpid(self.pid, 0)
+                self.returncode = os.waitstatus_to_exitcode(status)
+            elif not self._reaped_within(timeout):
+                raise subprocess.TimeoutExpired(f"writer {self.pid}", timeout)
+        return self.returncode  # type: ignore[return-value]  # set here or by poll
+
+    def _reaped_within(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` seconds for the child to exit; reap it if it did.
+
+        A pidfd becomes readable when the child exits, so the wait ends then; without one
+        (not Linux, a kernel before 5.3, or no such child: ``poll`` raises) it polls.
+        """
+        try:
+            fd = os.pidfd_open(self.pid)
+        except (AttributeError, OSError):
+            end = time.monotonic() + timeout
+            while self.poll() is None:
+                if time.monotonic() > end:
+                    return False
+                time.sleep(0.005)
+            return True
+        try:
+            exited = select.poll()
+            exited.register(fd, select.POLLIN)
+            exited.poll(max(0, math.ceil(timeout * 1000)))
+        finally:
+            os.close(fd)
+        return self.poll() is not None
 
     def kill(self) -> None:
         if self.returncode is None:
