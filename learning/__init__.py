@@ -2,16 +2,16 @@
 
 A leaf package: it imports numpy and pandas (and pyarrow, pandas's Parquet engine, for
 the ethogram files both testbeds write) and knows nothing of SimPy, towers or cameras.
+The methods (``learning.random_controller``, ``learning.baselines``,
+``learning.methods``) are imported when :func:`make` or another registry look-up first
+needs them, so ``import learning`` (and its records) stays without pandas.
 """
 
-from learning import random_controller as _random_controller  # noqa: F401  (registers "random")
-from learning import baselines as _baselines  # noqa: F401  (registers gradient_bandit q_learning sarsa ac_td mc_wis)
 from learning.checkpoint import CheckpointError
 from learning.controller import Controller, Params, make, method_class, method_names, register
 from learning.checker import ControllerCheckError, check_controller
 from learning.errors import EcosimError, ParameterError, UnknownMethodError
 from learning.ethogram import CORE_COLUMNS, Ethogram, EthogramRecorder
-from learning import methods as _methods  # noqa: F401,E402  (registers irc rcrc ac acrc mc toe eoe)
 
 __all__ = [
     "CORE_COLUMNS",

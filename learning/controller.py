@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy as _copy
 import dataclasses
+import importlib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping, Sequence
@@ -49,6 +50,12 @@ __all__ = [
 ]
 
 _REGISTRY: dict[str, type[Controller]] = {}
+#: The modules of the built-in methods, each registering its classes when imported: not
+#: by ``import learning`` but at the registry's first use (:func:`_registry`), since the
+#: rough-set methods bring pandas, which a process that only reads or writes the records
+#: (the run's writer) would import for nothing.
+_BUILTIN_MODULES = ("learning.random_controller", "learning.baselines", "learning.methods")
+_builtins_imported = False
 C = TypeVar("C", bound="type[Controller]")
 
 CHECKPOINT_FORMAT = "ecosim-controller/2"  # learning.checkpoint: JSON header + .npz, no pickle
@@ -360,8 +367,20 @@ def register(cls: C) -> C:
     """Class decorator: make ``cls`` available to :func:`make` under ``cls.name``."""
     if not cls.name:
         raise TypeError(f"{cls.__qualname__} has no 'name'")
+    if not cls.__module__.startswith(_BUILTIN_MODULES):
+        _registry()  # a user's class replaces a built-in of its name, never the reverse
     _REGISTRY[cls.name] = cls
     return cls
+
+
+def _registry() -> dict[str, type[Controller]]:
+    """The registered methods, the built-in ones imported at the first call."""
+    global _builtins_imported
+    if not _builtins_imported:
+        for module in _BUILTIN_MODULES:
+            importlib.import_module(module)
+        _builtins_imported = True  # last: a look-up in another thread meanwhile waits in them
+    return _REGISTRY
 
 
 def method_names() -> list[str]:
@@ -369,13 +388,13 @@ def method_names() -> list[str]:
     ``ecosim.controllers`` entry points (any ``module:Class`` is accepted too)."""
     from learning import usermethods
 
-    return sorted({*_REGISTRY, *usermethods.entry_point_names()})
+    return sorted({*_registry(), *usermethods.entry_point_names()})
 
 
 def method_class(name: str) -> type[Controller]:
     """The class behind ``name``: a registered method, an ``ecosim.controllers`` entry
     point, or a ``module:Class`` reference to a :class:`Controller` subclass."""
-    cls = _REGISTRY.get(name)
+    cls = _registry().get(name)
     if cls is not None:
         return cls
     from learning import usermethods
@@ -393,7 +412,7 @@ def method_reference(cls: type[Controller]) -> str:
     """The name :func:`make` knows ``cls`` by: its registered name, else ``module:Class``."""
     from learning import usermethods
 
-    return cls.name if _REGISTRY.get(cls.name) is cls else usermethods.class_reference(cls)
+    return cls.name if _registry().get(cls.name) is cls else usermethods.class_reference(cls)
 
 
 def make_params(name: str, **params: Any) -> Params:
