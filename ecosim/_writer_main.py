@@ -3,16 +3,15 @@
 The runner starts this in a fresh interpreter (:class:`ecosim.run_writer.RunWriter`), so
 the writer holds none of the simulation's memory (a forked writer shared ~150 MB with it
 and, counted in each process's RSS, doubled it).  It imports only what writing needs:
-numpy, pyarrow and ``learning.records``, the latter *without* ``learning/__init__.py``,
-which registers every method and imports pandas and scipy (~50 MB and 0.3 s of CPU that
-the writer would never use); and pandas is made unimportable, for pyarrow imports it
-the first time it builds an array, to see whether that is a DataFrame (the writer never
-makes one).  ``FD`` is the writer's end of the runner's socket pair.
+numpy, pyarrow and ``learning.records`` (``learning`` imports its methods, which bring
+pandas and scipy, ~50 MB and 0.3 s of CPU, only when ``learning.make`` first needs
+them); and pandas is made unimportable, for pyarrow imports it the first time it builds
+an array, to see whether that is a DataFrame (the writer never makes one).  ``FD`` is
+the writer's end of the runner's socket pair.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
 import sys
@@ -33,16 +32,6 @@ def ignore_group_signals() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, GROUP_SIGNALS)
 
 
-def _learning_without_its_init() -> None:
-    """Make ``learning`` an (empty) package whose submodules import as usual."""
-    if "learning" in sys.modules:
-        return
-    spec = importlib.util.find_spec("learning")  # found, not executed
-    if spec is None or spec.submodule_search_locations is None:
-        return  # a plain import then says what is wrong
-    sys.modules["learning"] = importlib.util.module_from_spec(spec)
-
-
 class _NoPandas:
     """An import finder that refuses pandas (pyarrow then knows it has none)."""
 
@@ -53,7 +42,6 @@ class _NoPandas:
 
 def main() -> None:
     ignore_group_signals()
-    _learning_without_its_init()
     sys.meta_path.insert(0, _NoPandas())
     from ecosim.run_writer import child_main
 

@@ -2,16 +2,16 @@
 
 A leaf package: it imports numpy and pandas (and pyarrow, pandas's Parquet engine, for
 the ethogram files both testbeds write) and knows nothing of SimPy, towers or cameras.
-The methods (``learning.random_controller``, ``learning.baselines``,
-``learning.methods``) are imported when :func:`make` or another registry look-up first
-needs them, so ``import learning`` (and its records) stays without pandas.
+The names below are imported at their first use, and the methods
+(``learning.random_controller``, ``learning.baselines``, ``learning.methods``) when
+:func:`make` or another registry look-up first needs them: a process that needs only
+one submodule imports only that one (the run's writer: ``learning.records``, numpy and
+pyarrow, no pandas).
 """
 
-from learning.checkpoint import CheckpointError
-from learning.controller import Controller, Params, make, method_class, method_names, register
-from learning.checker import ControllerCheckError, check_controller
-from learning.errors import EcosimError, ParameterError, UnknownMethodError
-from learning.ethogram import CORE_COLUMNS, Ethogram, EthogramRecorder
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 __all__ = [
     "CORE_COLUMNS",
@@ -30,3 +30,42 @@ __all__ = [
     "method_names",
     "register",
 ]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from learning.checker import ControllerCheckError, check_controller
+    from learning.checkpoint import CheckpointError
+    from learning.controller import Controller, Params, make, method_class, method_names, register
+    from learning.errors import EcosimError, ParameterError, UnknownMethodError
+    from learning.ethogram import CORE_COLUMNS, Ethogram, EthogramRecorder
+
+# Imported on first use: the Controller protocol and the checker bring numpy.random and
+# hashlib, ~90 M instructions of the run's writer's start-up that it would never use.
+_LAZY = {
+    "CORE_COLUMNS": "learning.ethogram",
+    "CheckpointError": "learning.checkpoint",
+    "Controller": "learning.controller",
+    "ControllerCheckError": "learning.checker",
+    "EcosimError": "learning.errors",
+    "Ethogram": "learning.ethogram",
+    "EthogramRecorder": "learning.ethogram",
+    "ParameterError": "learning.errors",
+    "Params": "learning.controller",
+    "UnknownMethodError": "learning.errors",
+    "check_controller": "learning.checker",
+    "make": "learning.controller",
+    "method_class": "learning.controller",
+    "method_names": "learning.controller",
+    "register": "learning.controller",
+}
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'learning' has no attribute {name!r}") from None
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

@@ -21,21 +21,21 @@ def _run(code: str) -> str:
 
 
 def test_import_learning_leaves_the_methods_and_pandas_until_make_needs_them() -> None:
-    """``import learning`` (its records, for the run's writer) imports no method and no
-    pandas; the first ``make`` imports them all and finds each one."""
+    """``import learning`` (its records, for the run's writer) imports neither the
+    protocol nor any method nor pandas; the first ``make`` imports them and finds each."""
     out = _run("""
         import sys
         import learning, learning.records
-        heavy = ("pandas", "scipy", "learning.methods", "learning.baselines",
-                 "learning.random_controller")
+        heavy = ("pandas", "numpy.random", "learning.controller", "learning.methods",
+                 "learning.baselines", "learning.random_controller")
         print(sorted(m for m in heavy if m in sys.modules))
         learning.make("irc", seed=1)
         print(sorted(m for m in heavy if m in sys.modules), len(learning.method_names()))
     """)
     assert out.splitlines() == [
         "[]",
-        "['learning.baselines', 'learning.methods', 'learning.random_controller', 'pandas']"
-        " 13",
+        "['learning.baselines', 'learning.controller', 'learning.methods', "
+        "'learning.random_controller', 'numpy.random', 'pandas'] 13",
     ]
 
 
