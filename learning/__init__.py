@@ -60,12 +60,16 @@ _LAZY = {
 
 
 def __getattr__(name: str) -> Any:
-    try:
-        module = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'learning' has no attribute {name!r}") from None
     import importlib
+    import importlib.util
 
+    module = _LAZY.get(name)
+    if module is None:
+        # a submodule (``learning.methods``, ``learning.roughsets``), as a bare ``import
+        # learning`` used to give by importing them all: imported now, on first use
+        if name.startswith("_") or importlib.util.find_spec(f"learning.{name}") is None:
+            raise AttributeError(f"module 'learning' has no attribute {name!r}")
+        return importlib.import_module(f"learning.{name}")
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value

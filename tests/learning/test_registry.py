@@ -53,3 +53,18 @@ def test_a_registered_class_replaces_the_built_in_of_its_name_whenever_registere
         print(learning.method_class("irc") is Mine, learning.method_class("mc").__name__)
     """)
     assert out == "True MC"
+
+
+def test_a_submodule_is_an_attribute_of_learning_after_a_bare_import() -> None:
+    """``import learning`` then ``learning.roughsets`` (or ``learning.methods``) works, as
+    when the package imported them all; a name that is neither is an AttributeError."""
+    out = _run("""
+        import learning
+        print(learning.roughsets.__name__, learning.methods.__name__)
+        try:
+            learning.no_such_thing
+        except AttributeError as exc:
+            print(exc)
+    """)
+    assert out.splitlines() == ["learning.roughsets learning.methods",
+                                "module 'learning' has no attribute 'no_such_thing'"]
