@@ -35,7 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Scenario
 from ecosim.world import tables as T
@@ -44,7 +43,7 @@ from ecosim.world.bots import (
     GROUND, IDLE, MOVE, RAPID, RECHARGE, SHUTDOWN, TOWER, WIRE, Bots,
 )
 from ecosim.world.climbs import Climbs
-from ecosim.world.geometry import Geometry, Towers
+from ecosim.world.geometry import Geometry, Towers, nearest_of
 from ecosim.world.hazards import EmfFaults, LightningStrikes
 from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import Swarm, gather
@@ -71,7 +70,6 @@ for _a, _pcs in T.AVOIDS.items():
 _NONE, _G_SEARCH, _G_FLEE, _G_WANDER, _W_SEARCH = 0, 1, 2, 3, 4
 _HIDE, _SHELTER, _INSPECT, _REPORT, _MOUNT, _DISMOUNT = 5, 6, 7, 8, 9, 10
 _N_ROLES = 11
-_ALL_PAIRS = 20_000  # swarms x due towers up to which comparing all pairs beats a k-d tree
 _SORT_MAX = 2048  # codes up to which one sort beats a scan per group
 _ROLE = np.zeros((2, 13), np.int8)
 _ROLE[0, list(T.SEARCHES)] = _G_SEARCH
@@ -281,7 +279,7 @@ class DecisionStep:
         g = self.parts.geometry
         cx, cy = p.cx[search], p.cy[search]
         tx, ty = g.tx[due], g.ty[due]
-        d, nearest = _nearest(tx, ty, cx, cy)
+        d, nearest = nearest_of(tx, ty, cx, cy)
         dx, dy = tx[nearest] - cx, ty[nearest] - cy
         dist[search] = np.minimum(dist[search], d)
         far = d > 1e-6
@@ -313,33 +311,6 @@ class DecisionStep:
             per_swarm = np.zeros(len(acts))
             per_swarm[wire_search] = delta
             b.move_wire(p.mem[movers], per_swarm[p.seg[movers]])
-
-
-def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
-    """Distance to, and index of, the nearest of the points (tx, ty) from each (x, y): the
-    answer of a query of scipy's k-d tree.
-
-    The distance is unique, the index too unless two points are as near.  Few pairs are
-    compared all at once (cheaper than building a tree), with the tree's sum of squares;
-    many go to a tree that is quicker to build, asked for two neighbours to see ties.  A
-    tie leaves the choice to the default tree.
-    """
-    if len(x) * len(tx) <= _ALL_PAIRS:
-        dx = tx - x[:, None]
-        dy = ty - y[:, None]
-        dx *= dx
-        dy *= dy
-        d2 = np.add(dx, dy, out=dx)
-        j = d2.argmin(axis=1)
-        best = d2.min(axis=1)
-        if np.count_nonzero(d2 == best[:, None]) == len(x):  # one nearest in every row
-            return np.sqrt(best), j
-    else:
-        tree = cKDTree(np.column_stack([tx, ty]), balanced_tree=False, compact_nodes=False)
-        d, j = tree.query(np.column_stack([x, y]), k=2)
-        if not (d[:, 0] == d[:, 1]).any():
-            return d[:, 0], j[:, 0]
-    return cKDTree(np.column_stack([tx, ty])).query(np.column_stack([x, y]))
 
 
 class _Groups:

@@ -13,16 +13,55 @@ count of the time towers wait for an inspection.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import simpy
 from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import World
 
-__all__ = ["Geometry", "TowerCells", "Towers"]
+__all__ = ["Geometry", "TowerCells", "Towers", "nearest_of"]
 
 _DUE_EPS = 1e-9  # s: towers fall due within this of last + interval (float rounding)
 _SEVERAL = -1  # TowerCells: a cell within reach of more than one tower
+ALL_PAIRS = 20_000  # places x points up to which comparing all pairs beats a k-d tree
+
+
+def nearest_of(
+    px: np.ndarray, py: np.ndarray, x: np.ndarray, y: np.ndarray, bound: float = math.inf
+) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, index) of the nearest of a few points ``(px, py)`` to each place ``(x, y)``
+    closer than ``bound`` (inf and ``len(px)`` beyond it): the answer of
+    ``cKDTree(points).query(places, distance_upper_bound=bound)``.
+
+    The distance is unique, the index too unless two points are as near.  Few pairs are
+    compared all at once (cheaper than building a tree), with the tree's sum of squares
+    and its strict test on them; many go to a tree that is quicker to build, asked for two
+    neighbours to see ties.  A tie within the bound leaves the choice to the default tree.
+    """
+    n, m = len(px), len(x)
+    if m * n <= ALL_PAIRS:
+        dx = px - x[:, None]
+        dy = py - y[:, None]
+        dx *= dx
+        dy *= dy
+        d2 = np.add(dx, dy, out=dx)
+        j = d2.argmin(axis=1)
+        best = d2.min(axis=1)
+        # one nearest in every row (one point: always)
+        if n == 1 or np.count_nonzero(d2 == best[:, None]) == m:
+            if bound == math.inf:
+                return np.sqrt(best), j
+            inside = best < bound * bound
+            return np.where(inside, np.sqrt(best), np.inf), np.where(inside, j, n)
+    else:
+        tree = cKDTree(np.column_stack([px, py]), balanced_tree=False, compact_nodes=False)
+        d, j = tree.query(np.column_stack([x, y]), k=2, distance_upper_bound=bound)
+        if not (np.isfinite(d[:, 0]) & (d[:, 0] == d[:, 1])).any():
+            return d[:, 0], j[:, 0]
+    return cKDTree(np.column_stack([px, py])).query(np.column_stack([x, y]),
+                                                    distance_upper_bound=bound)
 
 
 class TowerCells:

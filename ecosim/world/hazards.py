@@ -21,10 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 import simpy
-from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Emf, Lightning
-from ecosim.world.geometry import Geometry
+from ecosim.world.geometry import Geometry, nearest_of
 from ecosim.world.records import NULL_LOG
 from ecosim.world.weather import Weather
 
@@ -164,15 +163,9 @@ class EmfFaults:
         open_ = (~self.reported).nonzero()[0]
         if not len(open_) or not len(x):
             return out
-        bound = math.nextafter(self.cfg.detect_range, math.inf)
-        if len(open_) == 1:  # the usual case: no tree for one fault, the same test
-            f = open_[0]
-            dx, dy = x - self.x[f], y - self.y[f]
-            out[dx * dx + dy * dy < bound * bound] = f
-            return out
-        d, j = cKDTree(np.column_stack([self.x[open_], self.y[open_]])).query(
-            np.column_stack([x, y]), distance_upper_bound=bound
-        )
+        bound = math.nextafter(self.cfg.detect_range, math.inf)  # the tree's strict bound
+        # a few faults at a time: all pairs, no tree (one fault is the usual case)
+        d, j = nearest_of(self.x[open_], self.y[open_], x, y, bound)
         hit = np.isfinite(d)
         out[hit] = open_[j[hit]]
         return out

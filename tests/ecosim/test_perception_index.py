@@ -1,6 +1,7 @@
 """The perception's indexes answer as the k-d tree they replace: the nearest tower within the
-detect range (a table built once per world) and the nearest adversary / bot (points sorted by
-cell, built per step), on random points and on points exactly at the range."""
+detect range (a table built once per world), the nearest adversary / bot (points sorted by
+cell, built per step) and the nearest of a few points (due towers, EMF faults), on random
+points and on points exactly at the range."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from ecosim.world.grid import SortedCells
-from ecosim.world.geometry import TowerCells
+from ecosim.world.geometry import ALL_PAIRS, TowerCells, nearest_of
 
 # unit vectors with exact components: points this far along them are exactly at the range
 _DIRS = np.array([(1, 0), (0, 1), (-1, 0), (0, -1), (0.6, 0.8), (-0.8, 0.6), (0.6, -0.8),
@@ -87,3 +88,26 @@ def test_sorted_cells_flag_a_tie() -> None:
     assert not cells.nearest(np.array([100.0]), np.array([60.0]), 20.0)[2]
     d, j, exact = cells.nearest(np.array([8.0, 0.0]), np.array([0.0, -500.0]), 20.0)
     assert exact and d.tolist() == [2.0, np.inf] and j.tolist() == [0, 4]
+
+
+@pytest.mark.parametrize("n", [1, 2, 40, 300])
+@pytest.mark.parametrize("bounded", [False, True])
+def test_nearest_of_is_the_trees(n: int, bounded: bool) -> None:
+    """A few points on a metre grid (two places often tie), places everywhere and exactly
+    at the bound; all pairs when few, the trees when many (``n`` = 300: over ALL_PAIRS)."""
+    rng = np.random.default_rng(n)
+    px, py = np.round(rng.uniform(0, 200, n)), np.round(rng.uniform(0, 200, n))
+    m = 200
+    x, y = np.round(rng.uniform(-20, 220, m)), np.round(rng.uniform(-20, 220, m))
+    r = 25.0
+    ex, ey = _at_range(rng, px, py, r, 20)
+    x, y = np.concatenate((x, ex)), np.concatenate((y, ey))
+    assert (len(x) * n > ALL_PAIRS) == (n == 300)
+    bound = np.nextafter(r, np.inf) if bounded else np.inf
+    d, j = cKDTree(np.column_stack([px, py])).query(np.column_stack([x, y]),
+                                                      distance_upper_bound=bound)
+    got_d, got_j = nearest_of(px, py, x, y, bound)
+    np.testing.assert_array_equal(got_d, d)
+    np.testing.assert_array_equal(got_j, j)
+    if bounded:
+        assert 0 < np.isfinite(d).sum() < len(d)
