@@ -50,10 +50,12 @@ class Climbs:
     def lift(self, t: float) -> None:
         """Set the height of every bot on a tower for time ``t``."""
         b = self.bots
-        up = np.flatnonzero(b.alive & (b.support == TOWER))
+        up = (b.alive & (b.support == TOWER)).nonzero()[0]
         if len(up):
-            f = np.clip((t - b.t0[up]) / np.maximum(b.t1[up] - b.t0[up], 1e-12), 0.0, 1.0)
-            b.z[up] = b.z0[up] + (b.z1[up] - b.z0[up]) * f
+            # each column taken once; the clip method skips np.clip's dispatch
+            t0, z0 = b.t0.take(up), b.z0.take(up)
+            f = ((t - t0) / np.maximum(b.t1.take(up) - t0, 1e-12)).clip(0.0, 1.0)
+            b.z[up] = z0 + (b.z1.take(up) - z0) * f
 
     def climb(self, sw: Swarm, j: int) -> None:
         """Start ``sw`` walking to tower ``j`` and climbing onto its wire (busy until then)."""

@@ -236,6 +236,7 @@ def _table4(low, mounted, lightning, high_winds, adversary, plenty_sun, tower, e
 # array operations
 _CODE_BITS = ((np.arange(256) >> np.arange(8)[:, None]) & 1).astype(bool)
 _S_OF_CODE, _PC_OF_CODE = _table4(*_CODE_BITS)
+_BIT_WEIGHTS = np.ldexp(1.0, np.arange(8))  # 1, 2, 4, .. 128: condition i is bit i
 
 
 def states_of(
@@ -252,9 +253,11 @@ def states_of(
     :func:`_table4` gives them, looked up by the code of the conditions."""
     if emf is None:
         emf = np.zeros(np.shape(low), bool)
-    conds = np.array([low, mounted, lightning, high_winds, adversary, plenty_sun, tower, emf],
-                     bool)
-    code = np.packbits(conds, axis=0, bitorder="little")[0]
+    conds = np.concatenate([low, mounted, lightning, high_winds, adversary, plenty_sun, tower,
+                            emf]).reshape(8, -1)
+    # the code as the bits' weights dotted with the conditions (sums of distinct powers of
+    # two below 256: exact in floats), a fraction of the cost of packbits along an axis
+    code = _BIT_WEIGHTS.dot(conds).astype(np.intp)
     return _S_OF_CODE.take(code), _PC_OF_CODE.take(code)
 
 
