@@ -49,32 +49,33 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
     each component's smallest node).
 
-    Hook-and-compress on arrays (every root hooks onto a smaller root it touches, then
-    pointers jump to their roots), so the cost is a few vectorised passes over the edges.
-    Pointers only ever point down, so a component's root is its smallest node, and labels
-    are numbered in the order of those roots, as ``scipy.sparse.csgraph.connected_components``
-    numbers them, at a fraction of the cost of building a sparse matrix for a few hundred
-    edges.
+    Hook-and-shortcut on arrays: every edge hooks the larger of its two ends' pointers onto
+    the smaller (the smallest when several hook one node), then pointers jump twice, so
+    the cost is a few vectorised passes over the edges.  Pointers only ever point down, so
+    a component's root is its smallest node, and labels are numbered in the order of those
+    roots, as ``scipy.sparse.csgraph.connected_components`` numbers them, at a fraction of
+    the cost of building a sparse matrix for a few hundred edges.
     """
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
     while len(i):
         pi, pj = parent.take(i), parent.take(j)
-        diff = (pi != pj).nonzero()[0]
-        if not len(diff):
+        lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
+        # done when both ends of every edge point to one node: that node is then in the
+        # component too, so it points to itself, the component's root
+        if not np.count_nonzero(lo != hi):
             break
-        i, j, pi, pj = i.take(diff), j.take(diff), pi.take(diff), pj.take(diff)
-        # a root touched by several smaller ones keeps one of them: any will do
-        parent[np.maximum(pi, pj)] = np.minimum(pi, pj)
-        while True:
-            pp = parent.take(parent)
-            if not np.count_nonzero(pp != parent):
-                break
-            parent = pp
+        # a minimum, not an assignment: an edge already settled (lo == hi) leaves its node
+        # as it is, whatever the order of the edges; no pass to leave such edges out
+        np.minimum.at(parent, hi, lo)
+        # no full compression per hook (a convergence test per jump): the test above
+        # finds what is left
+        parent = parent.take(parent)
+        parent = parent.take(parent)
     roots = (parent == np.arange(n)).nonzero()[0]
     rank = np.zeros(n, np.int64)
     rank[roots] = np.arange(len(roots))
-    return len(roots), rank[parent], roots
+    return len(roots), rank.take(parent), roots
 
 
 def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
