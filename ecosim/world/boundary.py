@@ -212,9 +212,7 @@ def check_actions(batch: Batch, actions: np.ndarray) -> None:
             f"expected {len(batch)} actions (one per deciding swarm), got shape {actions.shape}"
         )
     if len(actions) > 16:  # many swarms: one table lookup finds any illegal action
-        # [s, a] by a flat take (cheaper than indexing by two arrays)
-        legal = _IS_LEGAL.reshape(-1).take(
-            batch.s * (_OUTSIDE + 1) + np.minimum(np.maximum(actions, 0), _OUTSIDE))
+        legal = _IS_LEGAL[batch.s, np.minimum(np.maximum(actions, 0), _OUTSIDE)]
         if np.count_nonzero(legal) == len(legal):
             return
     for i, (s, a) in enumerate(zip(batch.s.tolist(), actions.tolist())):

@@ -203,9 +203,9 @@ class DecisionStep:
         sw = _Groups(role, _N_ROLES)
         member_role = _MEMBER_ROLE.reshape(-1).take(role.take(p.seg) * 3 + b.support.take(p.mem))
         mem = _Groups(member_role, _N_ROLES, sort=False)
-        b.activity[p.mem] = _ACTIVITY.take(acts).take(p.seg)
+        b.activity[p.mem] = _ACTIVITY[acts][p.seg]
         # avoid-hazard actions are effective in the danger they avoid
-        effective = _AVOIDED.reshape(-1).take(acts * len(T.PC) + p.pc)
+        effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
         for until, role_ in ((b.hidden_until, _HIDE), (b.shelter_until, _SHELTER)):
             if len(sw[role_]) and len(members := mem[role_]):

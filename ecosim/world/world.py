@@ -330,7 +330,7 @@ class World:
         self.sampler.decided(self._asked.swarms, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
-        self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER.take(p.pc)) * dt
+        self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER[p.pc]) * dt
         # energy is spent before the rewards: they use the charge after the step
         b.energy(dt, self.weather.irradiance(t), t)
         r = self.decisions.rewards(p, acts, effective)
