@@ -41,6 +41,13 @@ def nearest_of(
     neighbours to see ties.  A tie within the bound leaves the choice to the default tree.
     """
     n, m = len(px), len(x)
+    if n == 1:  # one point (one EMF fault, the usual case): no pairs, no ties
+        dx, dy = px - x, py - y
+        d2 = dx * dx + dy * dy
+        if bound == math.inf:
+            return np.sqrt(d2), np.zeros(m, np.intp)
+        far = d2 >= bound * bound
+        return np.where(far, np.inf, np.sqrt(d2)), far.astype(np.intp)  # index 1: none
     if m * n <= ALL_PAIRS:
         dx = px - x[:, None]
         dy = py - y[:, None]
@@ -49,8 +56,7 @@ def nearest_of(
         d2 = np.add(dx, dy, out=dx)
         j = d2.argmin(axis=1)
         best = d2.min(axis=1)
-        # one nearest in every row (one point: always)
-        if n == 1 or np.count_nonzero(d2 == best[:, None]) == m:
+        if np.count_nonzero(d2 == best[:, None]) == m:  # one nearest in every row
             if bound == math.inf:
                 return np.sqrt(best), j
             inside = best < bound * bound

@@ -159,16 +159,13 @@ class EmfFaults:
     def detect(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Index of an unreported fault within range of each point (the nearest, as a k-d
         tree names it), or -1."""
-        out = np.full(len(x), -1, np.int64)
         open_ = (~self.reported).nonzero()[0]
         if not len(open_) or not len(x):
-            return out
+            return np.full(len(x), -1, np.int64)
         bound = math.nextafter(self.cfg.detect_range, math.inf)  # the tree's strict bound
         # a few faults at a time: all pairs, no tree (one fault is the usual case)
-        d, j = nearest_of(self.x[open_], self.y[open_], x, y, bound)
-        hit = np.isfinite(d)
-        out[hit] = open_[j[hit]]
-        return out
+        _, j = nearest_of(self.x.take(open_), self.y.take(open_), x, y, bound)
+        return np.append(open_, -1).take(j)  # j = len(open_): none within range
 
     def report(self, idx: np.ndarray, by: np.ndarray | None = None) -> None:
         """Mark faults reported (duplicates counted once; ``by``: the reporting swarms)."""
