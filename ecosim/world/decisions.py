@@ -44,6 +44,7 @@ from ecosim.world.bots import (
 )
 from ecosim.world.climbs import Climbs
 from ecosim.world.geometry import Geometry, Towers, nearest_of
+from ecosim.world.grid import filled
 from ecosim.world.hazards import EmfFaults, LightningStrikes
 from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import Swarm, gather
@@ -163,7 +164,7 @@ class DecisionStep:
         p.mounted = b.support[p.leaders] == WIRE
         p.low = p.charge < cfg.low_charge_threshold
         p.lightning = w.lightning.danger(p.cx, p.cy)
-        p.winds = np.full(k, w.weather.high_winds(t))
+        p.winds = filled(k, w.weather.high_winds(t), bool)
         p.adv_d, p.adv_j = w.adversaries.nearest(p.cx, p.cy, cfg.sensor_range)
         if w.geometry.n_towers:
             # every use of the tower is within detect_range of it: search no further
@@ -177,7 +178,7 @@ class DecisionStep:
             p.lightning,
             p.winds,
             p.adv_j >= 0,
-            np.full(k, w.weather.plenty_sun(t)),
+            filled(k, w.weather.plenty_sun(t), bool),
             p.tower_d <= self.detect_range,
             p.emf >= 0,
         )

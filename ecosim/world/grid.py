@@ -24,7 +24,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index", "ranges"]
+__all__ = [
+    "CellGrid", "SortedCells", "TreeIndex", "by_place", "filled", "neighbour_index", "ranges",
+]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
@@ -37,6 +39,14 @@ TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
 _WEST = np.array([[-_ROW - 1], [-1], [_ROW - 1]])  # the west cells of the rows below, at, above
+
+
+def filled(n: int, value: float | bool, dtype: type = float) -> np.ndarray:
+    """``np.full(n, value, dtype)`` at about half the cost on the per-tick paths (np.full is a
+    Python wrapper around the same two steps)."""
+    a = np.empty(n, dtype)
+    a.fill(value)
+    return a
 
 
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -279,11 +289,11 @@ class SortedCells:
         beyond it) and whether that is the tree's answer (False when two points are exactly
         as near: a tree breaks the tie by its layout)."""
         place, q, d2 = self._around(x, y)
-        low = np.full(len(x), np.inf)  # each place's least squared distance closer than bound
+        low = filled(len(x), np.inf)  # each place's least squared distance closer than bound
         np.minimum.at(low, place, d2)
         low[low >= bound * bound] = np.inf
         best = (d2 == low.take(place)).nonzero()[0]
-        idx = np.full(len(x), self.n, np.int64)
+        idx = filled(len(x), self.n, np.int64)
         idx[place.take(best)] = self.order.take(q.take(best))
         return np.sqrt(low), idx, len(best) == np.count_nonzero(low < np.inf)
 

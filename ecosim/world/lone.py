@@ -18,7 +18,7 @@ import numpy as np
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.bots import GROUND, MOVE, RECHARGE, TOWER, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.grid import TreeIndex
+from ecosim.world.grid import TreeIndex, filled
 from ecosim.world.swarms import SwarmRegistry
 
 __all__ = ["LoneBots"]
@@ -82,7 +82,7 @@ class LoneBots:
         grid, linked = reg.grid, reg.grid_idx
         if grid is None or len(linked) < 2 or not len(mv):
             return
-        at = np.full(len(b.x), -1)  # each bot's place among the linked ones (-1: none)
+        at = filled(len(b.x), -1, np.int64)  # each bot's place among the linked ones (-1: none)
         at[linked] = np.arange(len(linked))
         pos = at.take(mv)
         # only a bot whose group holds others can detect one (a lone bot in a group of one
