@@ -54,7 +54,7 @@ class LoneBots:
         recharge = ((b.charge.take(idx) < cfg.low_charge_threshold)
                     & (b.cooldown_until.take(idx) <= t))
         b.activity[idx] = np.where(recharge, RECHARGE, MOVE)
-        mv = idx[~recharge]
+        mv = idx[~recharge] if np.count_nonzero(recharge) else idx  # often none recharges
         ux, uy = b.random_walk(mv, 0.4)
         self._toward_bots(mv, ux, uy)
         cool = b.cooldown_until.take(mv) > t
@@ -66,7 +66,12 @@ class LoneBots:
             ux[np.flatnonzero(cool)[ok]] = vx[ok] / d[ok]
             uy[np.flatnonzero(cool)[ok]] = vy[ok] / d[ok]
         gm = b.support.take(mv) == GROUND
-        if np.count_nonzero(gm):
+        n_ground = np.count_nonzero(gm)
+        if n_ground == len(mv):  # all on the ground (the usual case): nothing to select
+            if n_ground:
+                b.move_ground(mv, ux, uy, cfg.speed.ground * dt)
+            return
+        if n_ground:
             b.move_ground(mv[gm], ux[gm], uy[gm], cfg.speed.ground * dt)
         wm = mv[~gm]
         if len(wm):
