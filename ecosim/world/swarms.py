@@ -219,11 +219,14 @@ class Swarm:
         return f"Swarm(id={self.id}, members={self.members.tolist()}, leader={self.leader})"
 
 
-def gather(swarms: list[Swarm]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`Roster.gather` for swarms of one registry (in their order)."""
+def gather(swarms: list[Swarm], sids: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Roster.gather` for swarms of one registry (in their order; ``sids``: their
+    ids, when the caller has them already)."""
     if not swarms:
         return (np.zeros(0, np.int64),) * 4
-    sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
+    if sids is None:
+        sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
     return swarms[0]._roster.gather(sids)
 
 
@@ -380,10 +383,10 @@ class SwarmRegistry:
     def _broken(self, sw_of: np.ndarray, lab: np.ndarray, linked: np.ndarray) -> list[int]:
         """Swarms spread over several groups, or with members missing from the graph
         (ascending ids; a swarm with no linked member at all is climbing, and left alone)."""
-        in_sw = sw_of >= 0
-        sids, labs = sw_of[in_sw], lab[in_sw]
-        if not len(sids):
+        in_sw = (sw_of >= 0).nonzero()[0]  # once, for both selections (a mask selects twice)
+        if not len(in_sw):
             return []
+        sids, labs = sw_of.take(in_sw), lab.take(in_sw)
         # any member's group will do as its swarm's: a member elsewhere breaks the swarm
         ref = np.empty(self._next_id, np.int64)
         ref[sids] = labs
