@@ -148,15 +148,16 @@ class DecisionStep:
         self._ground_dist = self.cfg.speed.ground * dt * factor
         self._wire_step = self.cfg.speed.wire * dt * factor
 
-    def perceive(self, swarms: list[Swarm], t: float) -> Perception:
-        """Table 4 for every swarm in ``swarms`` at time ``t``."""
+    def perceive(self, swarms: list[Swarm], t: float, ids: np.ndarray | None = None) -> Perception:
+        """Table 4 for every swarm in ``swarms`` at time ``t`` (``ids``: their ids, when the
+        caller has them already)."""
         w, cfg = self.parts, self.cfg
         b = w.bots
         p = Perception()
         p.swarms = swarms
         k = len(swarms)
         # members one swarm after another, from the registry's roster (no array per swarm)
-        p.mem, p.seg, p.size, p.leaders = gather(swarms)
+        p.mem, p.seg, p.size, p.leaders = gather(swarms, ids)
         n = np.maximum(p.size, 1)
         p.charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / n
         p.cx = np.bincount(p.seg, b.x[p.mem], minlength=k) / n

@@ -305,7 +305,7 @@ class World:
         closing = self.inflight.has[ids]
         shut = ids[closing]
         self._count(shut)
-        p = self.decisions.perceive(deciding, t)
+        p = self.decisions.perceive(deciding, t, ids)
         if len(shut):
             self._close(shut, p.s[closing])
         self._perceived = p
@@ -363,7 +363,7 @@ class World:
         inflight.fit(int(ids.max()) + 1 if len(ids) else 0)
         ready = ids[inflight.has[ids]]
         if len(ready):
-            p = self.decisions.perceive([swarms[i] for i in ready.tolist()], self.env.now)
+            p = self.decisions.perceive([swarms[i] for i in ready.tolist()], self.env.now, ready)
             self._count(ready)
             self._close(ready, p.s)
         mean = self._ep_reward / self._ep_steps if self._ep_steps else math.nan
