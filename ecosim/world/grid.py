@@ -36,6 +36,8 @@ _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 #: about half the time of the default and answers the same queries
 TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
+#: points from which SortedCells sorts packed keys (below, its two extra passes cost more)
+_PACKED_SORT_MIN = 500
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
 _WEST = np.array([[-_ROW - 1], [-1], [_ROW - 1]])  # the west cells of the rows below, at, above
@@ -267,8 +269,13 @@ class SortedCells:
         self.n = len(x)
         self.inv = 1.0 / (side * (1.0 + 1e-9))
         key = self._key(x, y)
-        self.order = key.argsort()
-        self.keys = key.take(self.order)
+        # any order within a cell will do (every answer is by distance, or sorted): many
+        # points on the plane (keys from 0) by one plain sort of packed keys, a few by argsort
+        if self.n >= _PACKED_SORT_MIN and key.min() >= 0:
+            self.order, self.keys = _by_cell(key, int(key.max()) + 1)
+        else:
+            self.order = key.argsort()
+            self.keys = key.take(self.order)
         self.xs, self.ys = x.take(self.order), y.take(self.order)
 
     def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
