@@ -35,7 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ecosim.scenario.schema import Scenario
 from ecosim.world import tables as T
@@ -44,7 +43,8 @@ from ecosim.world.bots import (
     GROUND, IDLE, MOVE, RAPID, RECHARGE, SHUTDOWN, TOWER, WIRE, Bots,
 )
 from ecosim.world.climbs import Climbs
-from ecosim.world.geometry import Geometry, Towers
+from ecosim.world.geometry import Geometry, Towers, nearest_of
+from ecosim.world.grid import filled
 from ecosim.world.hazards import EmfFaults, LightningStrikes
 from ecosim.world.records import NULL_LOG
 from ecosim.world.swarms import Swarm, gather
@@ -71,7 +71,6 @@ for _a, _pcs in T.AVOIDS.items():
 _NONE, _G_SEARCH, _G_FLEE, _G_WANDER, _W_SEARCH = 0, 1, 2, 3, 4
 _HIDE, _SHELTER, _INSPECT, _REPORT, _MOUNT, _DISMOUNT = 5, 6, 7, 8, 9, 10
 _N_ROLES = 11
-_ALL_PAIRS = 20_000  # swarms x due towers up to which comparing all pairs beats a k-d tree
 _SORT_MAX = 2048  # codes up to which one sort beats a scan per group
 _ROLE = np.zeros((2, 13), np.int8)
 _ROLE[0, list(T.SEARCHES)] = _G_SEARCH
@@ -149,15 +148,16 @@ class DecisionStep:
         self._ground_dist = self.cfg.speed.ground * dt * factor
         self._wire_step = self.cfg.speed.wire * dt * factor
 
-    def perceive(self, swarms: list[Swarm], t: float) -> Perception:
-        """Table 4 for every swarm in ``swarms`` at time ``t``."""
+    def perceive(self, swarms: list[Swarm], t: float, ids: np.ndarray | None = None) -> Perception:
+        """Table 4 for every swarm in ``swarms`` at time ``t`` (``ids``: their ids, when the
+        caller has them already)."""
         w, cfg = self.parts, self.cfg
         b = w.bots
         p = Perception()
         p.swarms = swarms
         k = len(swarms)
         # members one swarm after another, from the registry's roster (no array per swarm)
-        p.mem, p.seg, p.size, p.leaders = gather(swarms)
+        p.mem, p.seg, p.size, p.leaders = gather(swarms, ids)
         n = np.maximum(p.size, 1)
         p.charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / n
         p.cx = np.bincount(p.seg, b.x[p.mem], minlength=k) / n
@@ -165,7 +165,7 @@ class DecisionStep:
         p.mounted = b.support[p.leaders] == WIRE
         p.low = p.charge < cfg.low_charge_threshold
         p.lightning = w.lightning.danger(p.cx, p.cy)
-        p.winds = np.full(k, w.weather.high_winds(t))
+        p.winds = filled(k, w.weather.high_winds(t), bool)
         p.adv_d, p.adv_j = w.adversaries.nearest(p.cx, p.cy, cfg.sensor_range)
         if w.geometry.n_towers:
             # every use of the tower is within detect_range of it: search no further
@@ -179,7 +179,7 @@ class DecisionStep:
             p.lightning,
             p.winds,
             p.adv_j >= 0,
-            np.full(k, w.weather.plenty_sun(t)),
+            filled(k, w.weather.plenty_sun(t), bool),
             p.tower_d <= self.detect_range,
             p.emf >= 0,
         )
@@ -281,7 +281,7 @@ class DecisionStep:
         g = self.parts.geometry
         cx, cy = p.cx[search], p.cy[search]
         tx, ty = g.tx[due], g.ty[due]
-        d, nearest = _nearest(tx, ty, cx, cy)
+        d, nearest = nearest_of(tx, ty, cx, cy)
         dx, dy = tx[nearest] - cx, ty[nearest] - cy
         dist[search] = np.minimum(dist[search], d)
         far = d > 1e-6
@@ -315,33 +315,6 @@ class DecisionStep:
             b.move_wire(p.mem[movers], per_swarm[p.seg[movers]])
 
 
-def _nearest(tx: np.ndarray, ty: np.ndarray, x: np.ndarray, y: np.ndarray):
-    """Distance to, and index of, the nearest of the points (tx, ty) from each (x, y): the
-    answer of a query of scipy's k-d tree.
-
-    The distance is unique, the index too unless two points are as near.  Few pairs are
-    compared all at once (cheaper than building a tree), with the tree's sum of squares;
-    many go to a tree that is quicker to build, asked for two neighbours to see ties.  A
-    tie leaves the choice to the default tree.
-    """
-    if len(x) * len(tx) <= _ALL_PAIRS:
-        dx = tx - x[:, None]
-        dy = ty - y[:, None]
-        dx *= dx
-        dy *= dy
-        d2 = np.add(dx, dy, out=dx)
-        j = d2.argmin(axis=1)
-        best = d2.min(axis=1)
-        if np.count_nonzero(d2 == best[:, None]) == len(x):  # one nearest in every row
-            return np.sqrt(best), j
-    else:
-        tree = cKDTree(np.column_stack([tx, ty]), balanced_tree=False, compact_nodes=False)
-        d, j = tree.query(np.column_stack([x, y]), k=2)
-        if not (d[:, 0] == d[:, 1]).any():
-            return d[:, 0], j[:, 0]
-    return cKDTree(np.column_stack([tx, ty])).query(np.column_stack([x, y]))
-
-
 class _Groups:
     """Indices ``0..n-1`` grouped by a small code: ``groups[c]`` lists those of code ``c``
     in increasing order; ``groups.union(c0, c1)`` those of codes ``c0..c1`` (in any order).
@@ -356,7 +329,7 @@ class _Groups:
         self.codes = codes
         self.order = None
         if sort and len(codes) <= _SORT_MAX:
-            self.order = np.argsort(codes, kind="stable")
+            self.order = codes.argsort(kind="stable")
             self.bounds = [0, *np.bincount(codes, minlength=n_codes).cumsum().tolist()]
 
     def __getitem__(self, c: int) -> np.ndarray:

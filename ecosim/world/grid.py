@@ -24,7 +24,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["CellGrid", "SortedCells", "TreeIndex", "by_place", "neighbour_index", "ranges"]
+__all__ = [
+    "CellGrid", "SortedCells", "TreeIndex", "by_place", "filled", "neighbour_index", "ranges",
+]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
 #: passes, and answers the same
@@ -34,9 +36,19 @@ _LEVEL_GAP = 1e7  # puts wire points "far" from ground points in a tree
 #: about half the time of the default and answers the same queries
 TREE_OPTS = {"balanced_tree": False, "compact_nodes": False}
 
+#: points from which SortedCells sorts packed keys (below, its two extra passes cost more)
+_PACKED_SORT_MIN = 500
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 _ROW = 1 << 32  # cell key = row x _ROW + column: a neighbour never wraps round onto a row
 _WEST = np.array([[-_ROW - 1], [-1], [_ROW - 1]])  # the west cells of the rows below, at, above
+
+
+def filled(n: int, value: float | bool, dtype: type = float) -> np.ndarray:
+    """``np.full(n, value, dtype)`` at about half the cost on the per-tick paths (np.full is a
+    Python wrapper around the same two steps)."""
+    a = np.empty(n, dtype)
+    a.fill(value)
+    return a
 
 
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -257,8 +269,13 @@ class SortedCells:
         self.n = len(x)
         self.inv = 1.0 / (side * (1.0 + 1e-9))
         key = self._key(x, y)
-        self.order = key.argsort()
-        self.keys = key.take(self.order)
+        # any order within a cell will do (every answer is by distance, or sorted): many
+        # points on the plane (keys from 0) by one plain sort of packed keys, a few by argsort
+        if self.n >= _PACKED_SORT_MIN and key.min() >= 0:
+            self.order, self.keys = _by_cell(key, int(key.max()) + 1)
+        else:
+            self.order = key.argsort()
+            self.keys = key.take(self.order)
         self.xs, self.ys = x.take(self.order), y.take(self.order)
 
     def _key(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -279,11 +296,11 @@ class SortedCells:
         beyond it) and whether that is the tree's answer (False when two points are exactly
         as near: a tree breaks the tie by its layout)."""
         place, q, d2 = self._around(x, y)
-        low = np.full(len(x), np.inf)  # each place's least squared distance closer than bound
+        low = filled(len(x), np.inf)  # each place's least squared distance closer than bound
         np.minimum.at(low, place, d2)
         low[low >= bound * bound] = np.inf
         best = (d2 == low.take(place)).nonzero()[0]
-        idx = np.full(len(x), self.n, np.int64)
+        idx = filled(len(x), self.n, np.int64)
         idx[place.take(best)] = self.order.take(q.take(best))
         return np.sqrt(low), idx, len(best) == np.count_nonzero(low < np.inf)
 

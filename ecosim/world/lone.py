@@ -18,7 +18,7 @@ import numpy as np
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.bots import GROUND, MOVE, RECHARGE, TOWER, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.grid import TreeIndex
+from ecosim.world.grid import TreeIndex, filled
 from ecosim.world.swarms import SwarmRegistry
 
 __all__ = ["LoneBots"]
@@ -54,7 +54,7 @@ class LoneBots:
         recharge = ((b.charge.take(idx) < cfg.low_charge_threshold)
                     & (b.cooldown_until.take(idx) <= t))
         b.activity[idx] = np.where(recharge, RECHARGE, MOVE)
-        mv = idx[~recharge]
+        mv = idx[~recharge] if np.count_nonzero(recharge) else idx  # often none recharges
         ux, uy = b.random_walk(mv, 0.4)
         self._toward_bots(mv, ux, uy)
         cool = b.cooldown_until.take(mv) > t
@@ -66,7 +66,12 @@ class LoneBots:
             ux[np.flatnonzero(cool)[ok]] = vx[ok] / d[ok]
             uy[np.flatnonzero(cool)[ok]] = vy[ok] / d[ok]
         gm = b.support.take(mv) == GROUND
-        if np.count_nonzero(gm):
+        n_ground = np.count_nonzero(gm)
+        if n_ground == len(mv):  # all on the ground (the usual case): nothing to select
+            if n_ground:
+                b.move_ground(mv, ux, uy, cfg.speed.ground * dt)
+            return
+        if n_ground:
             b.move_ground(mv[gm], ux[gm], uy[gm], cfg.speed.ground * dt)
         wm = mv[~gm]
         if len(wm):
@@ -82,7 +87,7 @@ class LoneBots:
         grid, linked = reg.grid, reg.grid_idx
         if grid is None or len(linked) < 2 or not len(mv):
             return
-        at = np.full(len(b.x), -1)  # each bot's place among the linked ones (-1: none)
+        at = filled(len(b.x), -1, np.int64)  # each bot's place among the linked ones (-1: none)
         at[linked] = np.arange(len(linked))
         pos = at.take(mv)
         # only a bot whose group holds others can detect one (a lone bot in a group of one

@@ -49,32 +49,33 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
     each component's smallest node).
 
-    Hook-and-compress on arrays (every root hooks onto a smaller root it touches, then
-    pointers jump to their roots), so the cost is a few vectorised passes over the edges.
-    Pointers only ever point down, so a component's root is its smallest node, and labels
-    are numbered in the order of those roots, as ``scipy.sparse.csgraph.connected_components``
-    numbers them, at a fraction of the cost of building a sparse matrix for a few hundred
-    edges.
+    Hook-and-shortcut on arrays: every edge hooks the larger of its two ends' pointers onto
+    the smaller (the smallest when several hook one node), then pointers jump twice, so
+    the cost is a few vectorised passes over the edges.  Pointers only ever point down, so
+    a component's root is its smallest node, and labels are numbered in the order of those
+    roots, as ``scipy.sparse.csgraph.connected_components`` numbers them, at a fraction of
+    the cost of building a sparse matrix for a few hundred edges.
     """
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
     while len(i):
         pi, pj = parent.take(i), parent.take(j)
-        diff = (pi != pj).nonzero()[0]
-        if not len(diff):
+        lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
+        # done when both ends of every edge point to one node: that node is then in the
+        # component too, so it points to itself, the component's root
+        if not np.count_nonzero(lo != hi):
             break
-        i, j, pi, pj = i.take(diff), j.take(diff), pi.take(diff), pj.take(diff)
-        # a root touched by several smaller ones keeps one of them: any will do
-        parent[np.maximum(pi, pj)] = np.minimum(pi, pj)
-        while True:
-            pp = parent.take(parent)
-            if not np.count_nonzero(pp != parent):
-                break
-            parent = pp
+        # a minimum, not an assignment: an edge already settled (lo == hi) leaves its node
+        # as it is, whatever the order of the edges; no pass to leave such edges out
+        np.minimum.at(parent, hi, lo)
+        # no full compression per hook (a convergence test per jump): the test above
+        # finds what is left
+        parent = parent.take(parent)
+        parent = parent.take(parent)
     roots = (parent == np.arange(n)).nonzero()[0]
     rank = np.zeros(n, np.int64)
     rank[roots] = np.arange(len(roots))
-    return len(roots), rank[parent], roots
+    return len(roots), rank.take(parent), roots
 
 
 def _centre(b: Bots, members: np.ndarray) -> tuple[float | None, float | None]:
@@ -218,11 +219,14 @@ class Swarm:
         return f"Swarm(id={self.id}, members={self.members.tolist()}, leader={self.leader})"
 
 
-def gather(swarms: list[Swarm]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`Roster.gather` for swarms of one registry (in their order)."""
+def gather(swarms: list[Swarm], sids: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Roster.gather` for swarms of one registry (in their order; ``sids``: their
+    ids, when the caller has them already)."""
     if not swarms:
         return (np.zeros(0, np.int64),) * 4
-    sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
+    if sids is None:
+        sids = np.fromiter(map(_ID, swarms), np.int64, len(swarms))
     return swarms[0]._roster.gather(sids)
 
 
@@ -379,10 +383,10 @@ class SwarmRegistry:
     def _broken(self, sw_of: np.ndarray, lab: np.ndarray, linked: np.ndarray) -> list[int]:
         """Swarms spread over several groups, or with members missing from the graph
         (ascending ids; a swarm with no linked member at all is climbing, and left alone)."""
-        in_sw = sw_of >= 0
-        sids, labs = sw_of[in_sw], lab[in_sw]
-        if not len(sids):
+        in_sw = (sw_of >= 0).nonzero()[0]  # once, for both selections (a mask selects twice)
+        if not len(in_sw):
             return []
+        sids, labs = sw_of.take(in_sw), lab.take(in_sw)
         # any member's group will do as its swarm's: a member elsewhere breaks the swarm
         ref = np.empty(self._next_id, np.int64)
         ref[sids] = labs
