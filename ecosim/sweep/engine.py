@@ -369,7 +369,12 @@ def _collect(futures: dict[Any, dict[str, Any]], out: Path, manifest: _Manifest,
 
     failed = 0
     done = 0
-    for fut, got in as_completed(list(futures), with_results=True, raise_errors=False):
+    pending = list(futures)
+    # on our client's event loop: as_completed takes the *default* client's, and when the
+    # caller has a client of its own open (a notebook watching the dashboard), that one's
+    # loop noticed our completions seconds late (2.5-4.5 s a sweep of 8 runs, here)
+    loop = pending[0].client.loop if pending else None
+    for fut, got in as_completed(pending, loop=loop, with_results=True, raise_errors=False):
         entry = futures[fut]
         if fut.status == "error" or isinstance(got, BaseException):
             # KilledWorker after the retries, a lost cluster: the task's own error
