@@ -193,8 +193,9 @@ def main() -> None:
     print(f"  outside the tasks (wall less the tasks' span), median: engine {e_own * 1e3:.0f} ms,"
           f" plain Dask {d_own * 1e3:.0f} ms; the tasks' compute, engine / plain Dask: median "
           f"{statistics.median(compute):.3f}")
-    print(f"  at equal task time (median span {span:.2f} s): engine / plain Dask speed-up "
-          f"ratio {(span + d_own) / (span + e_own):.3f}  (target >= 0.95)")
+    print(f"  the sweeps' own cost only, at equal task time (median span {span:.2f} s): engine /"
+          f" plain Dask speed-up ratio {(span + d_own) / (span + e_own):.3f} (leaves out any "
+          "difference in the tasks' compute, shown above)")
     print(f"  2 workers, cold start       {best['cold']:7.2f} s   ratio "
           f"{best['cold'] / best['serial']:.3f}"
           f"  (speed-up {best['serial'] / best['cold']:.2f}x; includes starting the cluster)")
