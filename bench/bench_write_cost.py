@@ -102,6 +102,23 @@ def spawn(scenario: str, duration: float, write: bool) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def interleaved(rounds: int, measure) -> list[tuple[dict, dict]]:
+    """``rounds`` pairs (on, off) of ``measure(write)``, alternating which goes first (on,
+    off, off, on, ...), so that neither always runs on a machine the other warmed."""
+    pairs = []
+    for r in range(rounds):
+        order = (True, False) if r % 2 == 0 else (False, True)
+        got = {w: measure(w) for w in order}
+        pairs.append((got[True], got[False]))
+    return pairs
+
+
+def spread(values: list[float], digits: int = 1) -> str:
+    """A list of fractions as "median % (range low .. high)"."""
+    return (f"{100 * statistics.median(values):+.{digits}f} % (range "
+            f"{100 * min(values):+.{digits}f} .. {100 * max(values):+.{digits}f})")
+
+
 def command(scenario: str, duration: float, write: bool) -> dict:
     """``ecosim run`` as a user runs it, in a fresh process: wall and CPU seconds (it and
     its children, the writer among them)."""
@@ -127,18 +144,13 @@ def command_main(a: argparse.Namespace) -> None:
           f"--duration {a.duration:g}, {a.rounds} rounds; load average "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     wall, cpu = [], []
-    for r in range(a.rounds):
-        order = (True, False) if r % 2 == 0 else (False, True)
-        got = {w: command(a.scenario, a.duration, w) for w in order}
-        on, off = got[True], got[False]
+    for r, (on, off) in enumerate(interleaved(a.rounds,
+                                              lambda w: command(a.scenario, a.duration, w))):
         wall.append(on["wall"] / off["wall"] - 1)
         cpu.append(on["cpu"] / off["cpu"] - 1)
         print(f"  round {r + 1}: on {on['wall']:.2f} s wall, {on['cpu']:.2f} CPU s | off "
               f"{off['wall']:.2f} s wall, {off['cpu']:.2f} CPU s")
-    print(f"whole command, median of {a.rounds}: wall {100 * statistics.median(wall):+.1f} % "
-          f"(range {100 * min(wall):+.1f} .. {100 * max(wall):+.1f}), CPU "
-          f"{100 * statistics.median(cpu):+.1f} % (range {100 * min(cpu):+.1f} .. "
-          f"{100 * max(cpu):+.1f})")
+    print(f"whole command, median of {a.rounds}: wall {spread(wall)}, CPU {spread(cpu)}")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
@@ -201,10 +213,8 @@ def main() -> None:
     print(f"# write cost  {Path(a.scenario).name}, {a.duration:g} s, {a.rounds} rounds; "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     wall, cpu, runner = [], [], []
-    for r in range(a.rounds):
-        order = (True, False) if r % 2 == 0 else (False, True)
-        got = {w: spawn(a.scenario, a.duration, w) for w in order}
-        on, off = got[True], got[False]
+    for r, (on, off) in enumerate(interleaved(a.rounds,
+                                              lambda w: spawn(a.scenario, a.duration, w))):
         if not on["status"] == off["status"] == "complete":
             raise SystemExit(f"a run did not complete: {on} {off}")
         wall.append(on["wall"] / off["wall"] - 1)
@@ -217,13 +227,10 @@ def main() -> None:
               f"{on['writer_cpu']:.2f} writer CPU s | off {off['wall']:.2f} s wall, "
               f"{off['cpu']:.2f} + {off['writer_cpu']:.2f} CPU s | on: sends "
               f"{on['sends']:.3f} s, wait at close {on['close_wait']:.3f} s")
-    print(f"write cost, median of {a.rounds}: wall {100 * statistics.median(wall):+.1f} % "
-          f"(range {100 * min(wall):+.1f} .. {100 * max(wall):+.1f}), CPU "
-          f"{100 * statistics.median(cpu):+.1f} % (range {100 * min(cpu):+.1f} .. "
-          f"{100 * max(cpu):+.1f}); target <= 3 %")
+    print(f"write cost, median of {a.rounds}: wall {spread(wall)}, CPU {spread(cpu)}; "
+          "target <= 3 %")
     print(f"  the runner's own wait for writing (sends + wait at close, on less off) / off wall: "
-          f"median {100 * statistics.median(runner):+.2f} % (range {100 * min(runner):+.2f} .. "
-          f"{100 * max(runner):+.2f}): the wall cost with a free core for the writer")
+          f"median {spread(runner, 2)}: the wall cost with a free core for the writer")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 
