@@ -14,7 +14,9 @@ agent drives the same boundary through :func:`ecosim.env.parallel_env`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import gc
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import pyarrow as pa
@@ -106,7 +108,24 @@ class Simulation:
         world, ctls = self.world, self.controllers
         world.on_progress = on_progress
         world.stop_at(self.scenario.duration if until is None else float(until))
-        while (batch := world.advance()) is not None:
-            ctls.deliver(batch.events, on_episode)
-            if len(batch):
-                world.apply(ctls.act(batch))
+        with _start_up_frozen():
+            while (batch := world.advance()) is not None:
+                ctls.deliver(batch.events, on_episode)
+                if len(batch):
+                    world.apply(ctls.act(batch))
+
+
+@contextmanager
+def _start_up_frozen() -> Iterator[None]:
+    """Keep the objects that exist before the loop (modules, the built world) out of the
+    cyclic collector's passes while it runs: at 1,000 bots its full passes over them
+    were ~13 % of the loop.  Undone after, so a discarded world is collected as usual;
+    left alone when the caller froze the heap itself (we would thaw theirs too)."""
+    if gc.get_freeze_count() or not gc.isenabled():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import itertools
 from pathlib import Path
 
@@ -180,6 +181,32 @@ def test_keyboard_interrupt_propagates_and_episodes_stay_valid():
     with pytest.raises(KeyboardInterrupt):
         sim.run(on_episode=on_episode)
     assert len(recs) == 3 and all(len(r.ethogram["t"]) == len(r.ethogram["a"]) for r in recs)
+
+
+def test_start_up_objects_are_frozen_during_the_loop_and_thawed_after():
+    """The loop runs with the objects built before it frozen out of the collector's
+    passes, thawed at the end (even when it fails), and a heap the caller froze stays
+    theirs: run() then leaves the freeze alone."""
+    seen = []
+    sim = Simulation(busy(duration=4.0))
+    sim.run(on_progress=lambda t: seen.append(gc.get_freeze_count()))
+    assert seen and min(seen) > 0
+    assert gc.get_freeze_count() == 0
+
+    def boom(t):
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        Simulation(busy(duration=4.0)).run(on_progress=boom)
+    assert gc.get_freeze_count() == 0
+
+    gc.freeze()
+    try:
+        ours, seen = gc.get_freeze_count(), []
+        Simulation(busy(duration=4.0)).run(on_progress=lambda t: seen.append(gc.get_freeze_count()))
+        assert max(seen) <= ours and gc.get_freeze_count() > 0  # nothing added, theirs kept
+    finally:
+        gc.unfreeze()
 
 
 def test_run_continues():
