@@ -271,26 +271,23 @@ class TrajectorySampler:
     def sample(self, t: float) -> None:
         """Record every living bot and every adversary at time ``t``.
 
-        Only numpy copies here (a sample costs tens of microseconds); the Arrow table is
-        built once per :meth:`take`, for all the samples it hands out.
+        Only whole-array copies here (a sample is ~17 numpy calls, a few microseconds
+        each): which bots are alive, who leads, and the lone bots' states and actions
+        are worked out once per :meth:`take`, over all the samples it hands out (done
+        per sample, with fancy indexing, that was ~30 calls and 1.5-2 % of storm.yaml's
+        run).
         """
-        from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
-
         self._fold()
         b, a = self.bots, self.adversaries
-        i = b.alive.nonzero()[0]
-        sw = b.swarm[i]
-        member = sw >= 0
-        # a member leads when its swarm's leader (the roster's, by swarm id) is itself
-        is_leader = member & (self.registry.roster.leader.take(sw, mode="wrap") == i)
-        known = np.where(sw < len(self._state), sw, -1)  # -1: the sentinel, never decided
-        act = b.activity[i]
-        dormant = b.dormant[i]
-        lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
+        sw = b.swarm.copy()
+        # the decided state and action of each bot's swarm now (a non-member's entry is
+        # any, replaced by its lone state and action when the table is built; an id past
+        # the table clips to the last entry, the -1 of a swarm that has not decided)
         self._chunks.append((
-            t, b.uid[i], b.x[i], b.y[i], b.z[i], b.support[i], sw, is_leader, b.charge[i],
-            np.where(member, self._state[known], LONE_STATE),
-            np.where(member, self._action[known], lone_action), dormant,
+            t, b.alive.copy(), b.uid.copy(), b.x.copy(), b.y.copy(), b.z.copy(),
+            b.support.copy(), sw, self.registry.roster.leader.take(sw, mode="wrap"),
+            b.charge.copy(), self._state.take(sw, mode="clip"),
+            self._action.take(sw, mode="clip"), b.activity.copy(), b.dormant.copy(),
             a.pop.copy(), a.x.copy(), a.y.copy(),
         ))
 
@@ -312,10 +309,27 @@ class TrajectorySampler:
         return pa.concat_tables(tables).combine_chunks() if len(tables) > 1 else tables[0]
 
     def _build(self, raw: list[tuple], support_names: tuple[str, ...]) -> pa.Table:
+        from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
+
         cat = np.concatenate
-        n_b = np.array([len(c[1]) for c in raw])
-        n_a = np.array([len(c[12]) for c in raw])
+        alive = cat([c[1] for c in raw])
+        n_b = np.array([np.count_nonzero(c[1]) for c in raw])
+        n_a = np.array([len(c[14]) for c in raw])
         t_s = np.array([c[0] for c in raw], float)
+
+        def living(k: int) -> np.ndarray:  # column k of the samples' living bots
+            return cat([c[k] for c in raw])[alive]
+
+        # each bot's index in its sample (a leader is the bot the roster names)
+        sizes = np.array([len(c[1]) for c in raw])
+        index = (np.arange(len(alive)) - np.repeat(np.cumsum(sizes) - sizes, sizes))[alive]
+        sw, act, dormant = living(7), living(12), living(13)
+        member = sw >= 0
+        is_leader = member & (living(8) == index)
+        lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
+        bot = {1: living(2), 2: living(3), 3: living(4), 4: living(5), 5: living(6), 6: sw,
+               7: is_leader, 8: living(9), 9: np.where(member, living(10), LONE_STATE),
+               10: np.where(member, living(11), lone_action), 11: dormant}
         # per sample: its bots, then its adversaries
         bot_t, adv_t = np.repeat(t_s, n_b), np.repeat(t_s, n_a)
         nb, na = int(n_b.sum()), int(n_a.sum())
@@ -323,19 +337,19 @@ class TrajectorySampler:
                                  np.repeat(np.arange(len(raw)), n_a) * 2 + 1], kind="stable")
 
         def col(k: int, dtype, adv: np.ndarray | None = None) -> np.ndarray:
-            bots = cat([c[k] for c in raw]).astype(dtype, copy=False) if nb else np.zeros(0, dtype)
+            bots = bot[k].astype(dtype, copy=False) if nb else np.zeros(0, dtype)
             other = np.zeros(na, dtype) if adv is None else adv.astype(dtype, copy=False)
             return np.r_[bots, other][order]
 
-        adv_x = cat([c[13] for c in raw]) if na else np.zeros(0)
-        adv_y = cat([c[14] for c in raw]) if na else np.zeros(0)
-        adv_kind = 1 + (cat([c[12] for c in raw]) if na else np.zeros(0, np.int64))
+        adv_x = cat([c[15] for c in raw]) if na else np.zeros(0)
+        adv_y = cat([c[16] for c in raw]) if na else np.zeros(0)
+        adv_kind = 1 + (cat([c[14] for c in raw]) if na else np.zeros(0, np.int64))
         is_adv = np.r_[np.zeros(nb, bool), np.ones(na, bool)][order]
         state = col(9, np.int8)
         undecided = (state < 0) | is_adv
         swarm = col(6, np.int32)
         kind = np.r_[np.zeros(nb, np.int32), adv_kind.astype(np.int32)][order]
-        uid_adv = cat([np.arange(len(c[12])) for c in raw]) if na else None
+        uid_adv = cat([np.arange(len(c[14])) for c in raw]) if na else None
 
         def masked(v: np.ndarray, mask: np.ndarray) -> pa.Array:
             return pa.array(v, mask=mask)
