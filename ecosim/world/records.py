@@ -333,38 +333,35 @@ class TrajectorySampler:
         # per sample: its bots, then its adversaries
         bot_t, adv_t = np.repeat(t_s, n_b), np.repeat(t_s, n_a)
         nb, na = int(n_b.sum()), int(n_a.sum())
-        order = np.argsort(np.r_[np.repeat(np.arange(len(raw)), n_b) * 2,
-                                 np.repeat(np.arange(len(raw)), n_a) * 2 + 1], kind="stable")
+        order = np.argsort(cat((np.repeat(np.arange(len(raw)), n_b) * 2,
+                                np.repeat(np.arange(len(raw)), n_a) * 2 + 1)), kind="stable")
 
         def col(k: int, dtype, adv: np.ndarray | None = None) -> np.ndarray:
             bots = bot[k].astype(dtype, copy=False) if nb else np.zeros(0, dtype)
             other = np.zeros(na, dtype) if adv is None else adv.astype(dtype, copy=False)
-            return np.r_[bots, other][order]
+            return cat((bots, other))[order]
 
         adv_x = cat([c[15] for c in raw]) if na else np.zeros(0)
         adv_y = cat([c[16] for c in raw]) if na else np.zeros(0)
         adv_kind = 1 + (cat([c[14] for c in raw]) if na else np.zeros(0, np.int64))
-        is_adv = np.r_[np.zeros(nb, bool), np.ones(na, bool)][order]
+        is_adv = cat((np.zeros(nb, bool), np.ones(na, bool)))[order]
         state = col(9, np.int8)
         undecided = (state < 0) | is_adv
         swarm = col(6, np.int32)
-        kind = np.r_[np.zeros(nb, np.int32), adv_kind.astype(np.int32)][order]
+        kind = cat((np.zeros(nb, np.int32), adv_kind.astype(np.int32)))[order]
         uid_adv = cat([np.arange(len(c[14])) for c in raw]) if na else None
 
         def masked(v: np.ndarray, mask: np.ndarray) -> pa.Array:
             return pa.array(v, mask=mask)
 
         return pa.table({
-            "t": pa.array(np.r_[bot_t, adv_t][order]),
-            "kind": pa.DictionaryArray.from_arrays(pa.array(kind), pa.array(self.kinds))
-            .cast(pa.string()),
+            "t": pa.array(cat((bot_t, adv_t))[order]),
+            "kind": pa.array(self.kinds).take(pa.array(kind)),
             "id": pa.array(col(1, np.int32, uid_adv)),
             "x": pa.array(col(2, np.float32, adv_x)),
             "y": pa.array(col(3, np.float32, adv_y)),
             "z": pa.array(col(4, np.float32)),
-            "support": pa.DictionaryArray.from_arrays(pa.array(col(5, np.int32)),
-                                                      pa.array(list(support_names)))
-            .cast(pa.string()),
+            "support": pa.array(list(support_names)).take(pa.array(col(5, np.int32))),
             "swarm": masked(swarm, (swarm < 0) | is_adv),
             "leader": masked(col(7, bool), is_adv),
             "charge": masked(col(8, np.float32), is_adv),
