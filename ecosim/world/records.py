@@ -274,8 +274,8 @@ class TrajectorySampler:
         Only whole-array copies here (a sample is ~17 numpy calls, a few microseconds
         each): which bots are alive, who leads, and the lone bots' states and actions
         are worked out once per :meth:`take`, over all the samples it hands out (done
-        per sample, with fancy indexing, that was ~30 calls and 1.5-2 % of storm.yaml's
-        run).
+        per sample, with fancy indexing, that was ~30 calls and 1.5-2 % of the
+        simulation's CPU in a storm.yaml run).
         """
         self._fold()
         b, a = self.bots, self.adversaries
@@ -327,6 +327,7 @@ class TrajectorySampler:
         member = sw >= 0
         is_leader = member & (living(8) == index)
         lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
+        # the living bots' columns, numbered as col() asks for them (the table's order)
         bot = {1: living(2), 2: living(3), 3: living(4), 4: living(5), 5: living(6), 6: sw,
                7: is_leader, 8: living(9), 9: np.where(member, living(10), LONE_STATE),
                10: np.where(member, living(11), lone_action), 11: dormant}
