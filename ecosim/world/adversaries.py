@@ -28,6 +28,7 @@ from ecosim.world.grid import (
     CellGrid,
     SortedCells,
     TreeIndex,
+    arange,
     neighbour_index,
 )
 from ecosim.world.geometry import Geometry
@@ -137,7 +138,7 @@ class Adversaries:
         """Every adversary's next (x, y, heading) on its correlated random walk, turning back
         at the world's edge; only the others than ``hunting`` draw their turns, in order."""
         heading = self.heading
-        roams = np.arange(self.n) if hunting is None else (~hunting).nonzero()[0]
+        roams = arange(self.n) if hunting is None else (~hunting).nonzero()[0]
         if len(roams):
             turn = np.zeros(self.n)
             turn[roams] = self.rng.normal(0.0, _TURN * math.sqrt(dt), len(roams))
@@ -155,8 +156,8 @@ class Adversaries:
         """Every adversary's next (x, y, heading) toward its nearest visible bot (at
         distance ``d``, ``visible[j]``), stopping half its attack range short; meaningful
         for the hunters only (an adversary with no bot in reach has ``j = len(visible)``)."""
-        prey = visible[np.minimum(j, len(visible) - 1)]
-        vx, vy = self.bots.x[prey] - self.x, self.bots.y[prey] - self.y
+        prey = visible.take(np.minimum(j, len(visible) - 1))
+        vx, vy = self.bots.x.take(prey) - self.x, self.bots.y.take(prey) - self.y
         dist = np.maximum(d, 1e-9)
         step = np.minimum(stride, np.maximum(dist - self._keep_off, 0.0))
         return self.x + vx / dist * step, self.y + vy / dist * step, np.arctan2(vy, vx)

@@ -81,7 +81,7 @@ class BatchedControllers(Controllers):
             return super().act(batch)
         pop = self.population
         s = pop.encode(batch.s)
-        k = pop.act(self._slot_of[batch.swarms], s)
+        k = pop.act(self._slot_of.take(batch.swarms), s)
         return pop.labels(s, k)
 
     def deliver(
@@ -172,7 +172,7 @@ class BatchedControllers(Controllers):
     def _observe_arrays(self, tr: Transitions) -> None:
         pop = self.population
         pop.observe(
-            self._slot_of[tr.swarm], tr.r, pop.encode(tr.s_next), pc=tr.pc, t=tr.t,
+            self._slot_of.take(tr.swarm), tr.r, pop.encode(tr.s_next), pc=tr.pc, t=tr.t,
             extra={"swarm": tr.swarm, "leader": tr.leader, "size": tr.size, "charge": tr.charge},
         )
 

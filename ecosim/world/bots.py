@@ -201,7 +201,10 @@ class Bots:
         if len(off_idx):
             self.dormant[off_idx] = True
             self.dormant_since[off_idx] = t
-        wake = alive & self.dormant & (self.charge >= c.wake_charge) & ~off
+        sleeping = alive & self.dormant
+        if not np.count_nonzero(sleeping):  # nobody shut down (the usual case): none wakes
+            return off_idx
+        wake = sleeping & (self.charge >= c.wake_charge) & ~off
         self.dormant[wake] = False
         gone = (alive & self.dormant & (t - self.dormant_since >= c.dormant_removal)).nonzero()[0]
         if len(gone):

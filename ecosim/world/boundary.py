@@ -278,6 +278,8 @@ class InFlight:
     def close(self, ids: np.ndarray, s_next: np.ndarray) -> Transitions:
         """The steps of ``ids`` end in ``s_next``: one Transitions event."""
         self.has[ids] = False
-        return Transitions(ids.copy(), self.s[ids], self.a[ids], self.r[ids],
-                           np.asarray(s_next, np.int64).copy(), self.pc[ids], self.t[ids],
-                           self.leader[ids], self.size[ids], self.charge[ids])
+        # gathers by take: a fraction of the cost of indexing by an array
+        return Transitions(ids.copy(), self.s.take(ids), self.a.take(ids), self.r.take(ids),
+                           np.asarray(s_next, np.int64).copy(), self.pc.take(ids),
+                           self.t.take(ids), self.leader.take(ids), self.size.take(ids),
+                           self.charge.take(ids))

@@ -159,10 +159,11 @@ class DecisionStep:
         # members one swarm after another, from the registry's roster (no array per swarm)
         p.mem, p.seg, p.size, p.leaders = gather(swarms, ids)
         n = np.maximum(p.size, 1)
-        p.charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / n
-        p.cx = np.bincount(p.seg, b.x[p.mem], minlength=k) / n
-        p.cy = np.bincount(p.seg, b.y[p.mem], minlength=k) / n
-        p.mounted = b.support[p.leaders] == WIRE
+        # gathers by take, here and below: a fraction of the cost of indexing by an array
+        p.charge = np.bincount(p.seg, b.charge.take(p.mem), minlength=k) / n
+        p.cx = np.bincount(p.seg, b.x.take(p.mem), minlength=k) / n
+        p.cy = np.bincount(p.seg, b.y.take(p.mem), minlength=k) / n
+        p.mounted = b.support.take(p.leaders) == WIRE
         p.low = p.charge < cfg.low_charge_threshold
         p.lightning = w.lightning.danger(p.cx, p.cy)
         p.winds = filled(k, w.weather.high_winds(t), bool)
@@ -189,7 +190,7 @@ class DecisionStep:
         """Table 6 for the steps just taken (after the tick's energy update)."""
         b = self.parts.bots
         k = len(p.swarms)
-        charge = np.bincount(p.seg, b.charge[p.mem], minlength=k) / np.maximum(p.size, 1)
+        charge = np.bincount(p.seg, b.charge.take(p.mem), minlength=k) / np.maximum(p.size, 1)
         low = charge < self.cfg.low_charge_threshold
         return T.rewards(low, acts, effective)
 
@@ -205,7 +206,7 @@ class DecisionStep:
         sw = _Groups(role, _N_ROLES)
         member_role = _MEMBER_ROLE.reshape(-1).take(role.take(p.seg) * 3 + b.support.take(p.mem))
         mem = _Groups(member_role, _N_ROLES, sort=False)
-        b.activity[p.mem] = _ACTIVITY[acts][p.seg]
+        b.activity[p.mem] = _ACTIVITY.take(acts.take(p.seg))
         # avoid-hazard actions are effective in the danger they avoid
         effective = _AVOIDED[acts, p.pc]
         # hide / shelter until the next decision (adversaries move between decisions)
@@ -257,9 +258,9 @@ class DecisionStep:
         if not len(wander):
             return
         lead = p.leaders
-        heading = b.heading[lead]
+        heading = b.heading.take(lead)
         ux, uy = np.cos(heading), np.sin(heading)
-        dist = self._ground_dist[acts]
+        dist = self._ground_dist.take(acts)
         if len(search := sw[_G_SEARCH]) and len(due):
             self._toward_due(p, search, due, ux, uy, dist)
         if len(fleeing := sw[_G_FLEE]):
@@ -272,18 +273,19 @@ class DecisionStep:
         b.heading[lead[wander]] += b.rng.normal(0.0, 0.5, len(wander))
         movers = mem.union(_G_SEARCH, _G_WANDER)  # members on the ground (in any order)
         if len(movers):
-            swarm_of = p.seg[movers]
-            b.move_ground(p.mem[movers], ux[swarm_of], uy[swarm_of], dist[swarm_of])
+            swarm_of = p.seg.take(movers)
+            b.move_ground(p.mem.take(movers), ux.take(swarm_of), uy.take(swarm_of),
+                          dist.take(swarm_of))
 
     def _toward_due(self, p: Perception, search: np.ndarray, due: np.ndarray, ux: np.ndarray,
                     uy: np.ndarray, dist: np.ndarray) -> None:
         """Head the searching swarms ``search`` for the nearest due tower, no further than it."""
         g = self.parts.geometry
-        cx, cy = p.cx[search], p.cy[search]
-        tx, ty = g.tx[due], g.ty[due]
+        cx, cy = p.cx.take(search), p.cy.take(search)
+        tx, ty = g.tx.take(due), g.ty.take(due)
         d, nearest = nearest_of(tx, ty, cx, cy)
-        dx, dy = tx[nearest] - cx, ty[nearest] - cy
-        dist[search] = np.minimum(dist[search], d)
+        dx, dy = tx.take(nearest) - cx, ty.take(nearest) - cy
+        dist[search] = np.minimum(dist.take(search), d)
         far = d > 1e-6
         if not far.all():  # at the tower: keep the heading
             search, dx, dy, d = search[far], dx[far], dy[far], d[far]

@@ -25,7 +25,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 __all__ = [
-    "CellGrid", "SortedCells", "TreeIndex", "by_place", "filled", "neighbour_index", "ranges",
+    "CellGrid", "SortedCells", "TreeIndex", "arange", "by_place", "filled", "neighbour_index",
+    "ranges",
 ]
 
 #: fewer points than this: a k-d tree (a few C calls) costs less than the grid's numpy
@@ -51,12 +52,26 @@ def filled(n: int, value: float | bool, dtype: type = float) -> np.ndarray:
     return a
 
 
+_COUNT = np.arange(1 << 12)  # 0, 1, 2, ..: arange(n) is a view of its start
+_COUNT.flags.writeable = False
+
+
+def arange(n: int) -> np.ndarray:
+    """``np.arange(n)``, read-only: a view of one buffer of 0, 1, 2, .. (grown as needed),
+    for the per-tick paths, where making and filling a fresh one costs several times more."""
+    global _COUNT
+    if n > len(_COUNT):
+        _COUNT = np.arange(max(n, 2 * len(_COUNT)))
+        _COUNT.flags.writeable = False
+    return _COUNT[:n]
+
+
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(which range, value) for every value of the ranges ``[start, start + length)``."""
-    which = np.arange(len(lengths)).repeat(lengths)
+    which = arange(len(lengths)).repeat(lengths)
     # value k of the run is its range's start + (k - where the range begins in the run)
     shift = starts - (lengths.cumsum() - lengths)
-    return which, shift.take(which) + np.arange(len(which))
+    return which, shift.take(which) + arange(len(which))
 
 
 def _by_cell(key: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
@@ -71,7 +86,7 @@ def _by_cell(key: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
     if top > 1 << (63 - bits):
         order = key.argsort(kind="stable")
         return order, key[order]
-    packed = (key << bits) | np.arange(n)
+    packed = (key << bits) | arange(n)
     packed.sort()
     return packed & ((1 << bits) - 1), packed >> bits
 
@@ -82,7 +97,7 @@ def _searchsorted_merge(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     search per query).  Each query precedes the values equal to it, so before it are the
     queries before it and the values of ``a`` less than it."""
     order = np.concatenate((q, a)).argsort(kind="stable")
-    return (order < len(q)).nonzero()[0] - np.arange(len(q))
+    return (order < len(q)).nonzero()[0] - arange(len(q))
 
 
 def _rows_around(sk: np.ndarray, west: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +112,7 @@ def _rows_around(sk: np.ndarray, west: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def by_place(place: np.ndarray, idx: np.ndarray, n: int) -> list[np.ndarray]:
     """``idx`` (ascending by ``place``) as one array per place ``0 .. n-1``."""
-    bounds = place.searchsorted(np.arange(n + 1)).tolist()
+    bounds = place.searchsorted(arange(n + 1)).tolist()
     return [idx[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
 
 
@@ -144,7 +159,7 @@ class CellGrid:
         # each point against half its neighbourhood (each pair of points once): the points
         # after it to the end of the east cell, and those of the three cells above; cells
         # are sorted by row, so both are runs of the sorted points
-        at = np.arange(n)
+        at = arange(n)
         east_end = _searchsorted_merge(sk, sk + 2)
         above = _searchsorted_merge(sk, sk + (self.nx - 1))
         above_end = _searchsorted_merge(sk, sk + (self.nx + 2))
@@ -222,7 +237,7 @@ class CellGrid:
         if not m or self.n < 2:
             return dist, idx, True
         at_sorted = np.empty(self.n, np.int64)
-        at_sorted[self.order] = np.arange(self.n)
+        at_sorted[self.order] = arange(self.n)
         row, q = self._around(self.sk[at_sorted[points]])
         dx = self.x[points[row]] - self.xs[q]
         dy = self.y[points[row]] - self.ys[q]

@@ -18,7 +18,7 @@ import numpy as np
 from ecosim.scenario.schema import Bots as BotsConfig
 from ecosim.world.bots import GROUND, MOVE, RECHARGE, TOWER, Bots
 from ecosim.world.geometry import Geometry
-from ecosim.world.grid import TreeIndex, filled
+from ecosim.world.grid import TreeIndex, arange, filled
 from ecosim.world.swarms import SwarmRegistry
 
 __all__ = ["LoneBots"]
@@ -88,7 +88,7 @@ class LoneBots:
         if grid is None or len(linked) < 2 or not len(mv):
             return
         at = filled(len(b.x), -1, np.int64)  # each bot's place among the linked ones (-1: none)
-        at[linked] = np.arange(len(linked))
+        at[linked] = arange(len(linked))
         pos = at.take(mv)
         # only a bot whose group holds others can detect one (a lone bot in a group of one
         # sees nobody in range: with min_size 2 that is every lone bot once swarms formed)

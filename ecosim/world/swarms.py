@@ -37,7 +37,7 @@ import numpy as np
 from ecosim.scenario.schema import SwarmRule
 from ecosim.world.boundary import Ended, Event, Formed, InFlight, Joined, Left, Step
 from ecosim.world.bots import TOWER, WIRE, Bots
-from ecosim.world.grid import CellGrid, TreeIndex, neighbour_index, ranges
+from ecosim.world.grid import CellGrid, TreeIndex, arange, neighbour_index, ranges
 from ecosim.world.records import NULL_LOG
 
 __all__ = ["Roster", "Swarm", "SwarmRegistry", "gather"]
@@ -46,8 +46,9 @@ _ID = attrgetter("id")
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
-    each component's smallest node).
+    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2, each ``i < j``, as
+    :meth:`~ecosim.world.grid.CellGrid.pairs` and ``query_pairs`` give them): (count,
+    labels, each component's smallest node).
 
     Hook-and-shortcut on arrays: every edge hooks the larger of its two ends' pointers onto
     the smaller (the smallest when several hook one node), then pointers jump twice, so
@@ -58,6 +59,10 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
+    if len(i):  # the first hook: every node points to itself, so each j hooks onto its i
+        np.minimum.at(parent, j, i)
+        parent = parent.take(parent)
+        parent = parent.take(parent)
     while len(i):
         pi, pj = parent.take(i), parent.take(j)
         lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
@@ -72,9 +77,9 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
         # finds what is left
         parent = parent.take(parent)
         parent = parent.take(parent)
-    roots = (parent == np.arange(n)).nonzero()[0]
+    roots = (parent == arange(n)).nonzero()[0]
     rank = np.zeros(n, np.int64)
-    rank[roots] = np.arange(len(roots))
+    rank[roots] = arange(len(roots))
     return len(roots), rank.take(parent), roots
 
 
@@ -169,9 +174,9 @@ class Roster:
     def gather(self, sids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(members one swarm after another, the position in ``sids`` of each one's swarm,
         each swarm's size, each swarm's leader) of swarms ``sids``."""
-        size = self.size[sids]
-        seg, at = ranges(self.start[sids], size)
-        return self.flat[at], seg, size, self.leader[sids]
+        size = self.size.take(sids)
+        seg, at = ranges(self.start.take(sids), size)
+        return self.flat.take(at), seg, size, self.leader.take(sids)
 
 
 class Swarm:
@@ -367,11 +372,12 @@ class SwarmRegistry:
             self.grid = None
             return
         # only bots at the same level are linked: the grid keeps ground and wires apart
-        self.grid = neighbour_index(b.x[idx], b.y[idx], b.support[idx] == WIRE, self.range)
+        self.grid = neighbour_index(b.x.take(idx), b.y.take(idx), b.support.take(idx) == WIRE,
+                                    self.range)
         ncomp, lab, first = components(len(idx), self.grid.pairs(self.range))
         size = np.bincount(lab, minlength=ncomp)
-        self.grid_group = size[lab]  # size of each linked bot's group
-        sw_of = b.swarm[idx]
+        self.grid_group = size.take(lab)  # size of each linked bot's group
+        sw_of = b.swarm.take(idx)
         split = self._broken(sw_of, lab, linked)
         stable = self._stable(sw_of, lab, first, size, split)
         if stable.all():
@@ -486,7 +492,7 @@ class _NewSwarms:
         b = reg.bots
         self.reg, self.members, self.t = reg, members, t
         n = len(sizes)
-        group = np.arange(n).repeat(sizes)
+        group = arange(n).repeat(sizes)
         start = sizes.cumsum() - sizes
         # the leader, as SwarmRegistry.elect makes it: earliest birth, lowest index on a tie
         leader = members[np.lexsort((members, b.born[members], group))[start]]

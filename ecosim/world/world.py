@@ -302,7 +302,7 @@ class World:
         """Perceive the deciding swarms, close their steps in flight, hand out the batch."""
         ids = np.fromiter(map(_ID, deciding), np.int64, len(deciding))
         self.inflight.fit(int(ids.max()) + 1)
-        closing = self.inflight.has[ids]
+        closing = self.inflight.has.take(ids)
         shut = ids[closing]
         self._count(shut)
         p = self.decisions.perceive(deciding, t, ids)
@@ -326,11 +326,11 @@ class World:
         p, acts, dt, b = self._perceived, self._actions, self.dt, self.bots
         k = len(acts)
         ids = self._asked.swarms
-        self.inflight.open(ids, p.s, acts, p.pc, t, b.uid[p.leaders], p.size, p.charge)
+        self.inflight.open(ids, p.s, acts, p.pc, t, b.uid.take(p.leaders), p.size, p.charge)
         self.sampler.decided(self._asked.swarms, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
-        self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER[p.pc]) * dt
+        self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER.take(p.pc)) * dt
         # energy is spent before the rewards: they use the charge after the step
         b.energy(dt, self.weather.irradiance(t), t)
         r = self.decisions.rewards(p, acts, effective)

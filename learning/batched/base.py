@@ -111,7 +111,7 @@ class SlotUniforms:
 
     def draw(self, slots: np.ndarray) -> np.ndarray:
         """One uniform for each of ``slots`` (distinct), the next of each slot's stream."""
-        pos = self.pos[slots]
+        pos = self.pos.take(slots)  # take: a fraction of the cost of indexing by an array
         empty = pos >= self.block
         if np.count_nonzero(empty):
             for s in slots[empty].tolist():
@@ -493,7 +493,7 @@ class Population:
         private: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         n = len(slots)
-        tt = self.count[slots].astype(float) if t is None else _per_step(t, n, float)
+        tt = self.count.take(slots).astype(float) if t is None else _per_step(t, n, float)
         self.count[slots] += 1
         cols = {
             "slot": slots,

@@ -55,7 +55,7 @@ class _Preference(Population):
         slots = np.asarray(slots, np.int64)
         s = np.asarray(s, np.int64)
         prefs = self.rows("p", slots, s)
-        k = softmax_draw(prefs, self.outside_t.take(s, axis=1), self.n_act[s],
+        k = softmax_draw(prefs, self.outside_t.take(s, axis=1), self.n_act.take(s),
                          self.uniforms.draw(slots))
         self.last_s[slots] = s
         self.last_k[slots] = k
@@ -64,8 +64,8 @@ class _Preference(Population):
         return k
 
     def _observe(self, slots, r, s_next, pc, t, extra) -> None:
-        s = self.last_s[slots]
-        k = self.last_k[slots]
+        s = self.last_s.take(slots)  # take: a fraction of the cost of indexing by an array
+        k = self.last_k.take(slots)
         vals = self.last_vals.take(slots, axis=0)
         rows = np.arange(len(slots))
         new_p, r_ref = self._update(slots, s, k, r, s_next, vals[rows, k])
@@ -124,7 +124,7 @@ class IRCPopulation(_Preference):
 
     def _update(self, slots, s, k, r, s_next, p_sa):
         prm = self.params
-        r_bar = self.know["r_bar"][slots]
+        r_bar = self.know["r_bar"].take(slots)
         excess = r - r_bar
         p_sa = p_sa + float(prm.beta) * excess  # Eq. 22: p <- p + beta [r - r_bar]
         self.know["r_bar"][slots] = r_bar + float(prm.alpha) * excess  # Eq. 23
