@@ -148,3 +148,15 @@ def test_points_by_cell_are_a_stable_argsort():
         order, sk = _by_cell(key, int(key.max()) + 1)
         want = np.argsort(key, kind="stable")
         assert order.tolist() == want.tolist() and sk.tolist() == key[want].tolist()
+
+
+def test_arange_is_numpys_read_only_and_grows():
+    """``arange(n)`` equals ``np.arange(n)`` for any n (past the buffer too) and cannot be
+    written, so no caller changes what the next one gets."""
+    from ecosim.world.grid import arange
+
+    for n in (0, 1, 900, 5000, 20_000, 3):
+        a = arange(n)
+        assert a.dtype == np.arange(n).dtype and a.tolist() == list(range(n))
+    with pytest.raises(ValueError, match="read-only"):
+        arange(5)[0] = 1
