@@ -43,7 +43,10 @@ def count(tree: Path, scenario: str, until: float, bots: int = 0) -> int:
     done = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
          sys.executable, "-c", code],
-        cwd=tree, env={**os.environ, "PYTHONPATH": str(tree), "PYTHONHASHSEED": "0"},
+        # one BLAS thread: OpenBLAS's idle threads spin after import and added 15-42 M
+        # instructions a process, varying run to run (2-5 % of a 1,000-bot loop)
+        cwd=tree, env={**os.environ, "PYTHONPATH": str(tree), "PYTHONHASHSEED": "0",
+                       "OPENBLAS_NUM_THREADS": "1"},
         capture_output=True, text=True, check=True,
     )
     found = re.findall(r"Collected\s*:\s*(\d+)", done.stderr)
