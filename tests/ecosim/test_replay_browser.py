@@ -97,7 +97,9 @@ def test_play_advances_time_and_pause_stops_it(page) -> None:
     pg.wait_for_timeout(300)
     assert pg.evaluate("window.replay.state.t") == t1
     assert float(pg.input_value("#time")) == pytest.approx(t1)
-    assert pg.text_content("#clock") == f"t = {t1:.1f} s"
+    # JavaScript's toFixed rounds a half up (1.25 -> "1.3"), Python's format to even
+    shown = pg.evaluate(f"({t1!r}).toFixed(1)")
+    assert pg.text_content("#clock") == f"t = {shown} s"
 
 
 def _wire_bot(pg, t: float) -> tuple[dict, float, float]:
