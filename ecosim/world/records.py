@@ -25,6 +25,7 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
+from ecosim.world.grid import ranges
 from ecosim.world.tables import State
 
 if TYPE_CHECKING:
@@ -322,7 +323,7 @@ class TrajectorySampler:
 
         # each bot's index in its sample (a leader is the bot the roster names)
         sizes = np.array([len(c[1]) for c in raw])
-        index = (np.arange(len(alive)) - np.repeat(np.cumsum(sizes) - sizes, sizes))[alive]
+        index = ranges(np.zeros(len(raw), np.int64), sizes)[1][alive]
         sw, act, dormant = living(7), living(12), living(13)
         member = sw >= 0
         is_leader = member & (living(8) == index)
