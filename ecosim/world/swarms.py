@@ -46,9 +46,8 @@ _ID = attrgetter("id")
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2, each ``i < j``, as
-    :meth:`~ecosim.world.grid.CellGrid.pairs` and ``query_pairs`` give them): (count,
-    labels, each component's smallest node).
+    """Connected components of ``n`` nodes joined by ``pairs`` (k x 2): (count, labels,
+    each component's smallest node).
 
     Hook-and-shortcut on arrays: every edge hooks the larger of its two ends' pointers onto
     the smaller (the smallest when several hook one node), then pointers jump twice, so
@@ -59,10 +58,6 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """
     parent = np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]
-    if len(i):  # the first hook: every node points to itself, so each j hooks onto its i
-        np.minimum.at(parent, j, i)
-        parent = parent.take(parent)
-        parent = parent.take(parent)
     while len(i):
         pi, pj = parent.take(i), parent.take(j)
         lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
