@@ -8,8 +8,9 @@ The two variants run alternately (on, off, off, on, on, off, ...) through the re
 (``ecosim.run.Run``, writer process as ``ecosim run`` uses it), each in a fresh
 interpreter so that neither warms the other's allocator or page cache; the figure is the
 median over rounds of (on / off - 1), in wall time and in CPU time of the whole run
-(simulation process + writer process).  The machine may be shared: the load average is
-printed, and the CPU figure is the one to trust on a busy machine.
+(simulation process + writer process), with a 95 % bootstrap interval of that median.
+The machine may be shared: the load average is printed, and the CPU figure is the one to
+trust on a busy machine.
 
 With ``--instructions`` it counts instead (valgrind callgrind, one run per variant):
 the simulation process's instructions with writing on vs off, i.e. what writing costs
@@ -114,9 +115,23 @@ def interleaved(rounds: int, measure) -> list[tuple[dict, dict]]:
 
 
 def spread(values: list[float], digits: int = 1) -> str:
-    """A list of fractions as "median % (range low .. high)"."""
+    """A list of fractions as "median % (range low .. high; 95 % interval of the median)"."""
+    lo, hi = median_interval(values)
     return (f"{100 * statistics.median(values):+.{digits}f} % (range "
-            f"{100 * min(values):+.{digits}f} .. {100 * max(values):+.{digits}f})")
+            f"{100 * min(values):+.{digits}f} .. {100 * max(values):+.{digits}f}; "
+            f"median's 95 % interval {100 * lo:+.{digits}f} .. {100 * hi:+.{digits}f})")
+
+
+def median_interval(values: list[float], resamples: int = 10_000) -> tuple[float, float]:
+    """A 95 % bootstrap interval of the median of ``values`` (percentile method, fixed
+    seed): the target holds as measured only when the interval's top is within it, since
+    single rounds on a shared machine swing by tens of per cent."""
+    import numpy as np
+
+    v = np.asarray(values, float)
+    draws = np.random.default_rng(0).integers(0, len(v), (resamples, len(v)))
+    lo, hi = np.percentile(np.median(v[draws], axis=1), [2.5, 97.5])
+    return float(lo), float(hi)
 
 
 def command(scenario: str, duration: float, write: bool) -> dict:
