@@ -101,14 +101,13 @@ class Controllers:
         done: list[EpisodeRecord] = []
         ctl = self.controllers
         for ev in events:
-            kind = type(ev)
-            if kind is Transitions:
+            if type(ev) is Transitions:
                 for tr in ev.rows():
                     ctl[tr.swarm].observe(tr.s, tr.a, tr.r, tr.s_next, pc=tr.pc, t=tr.t,
                                           extra=tr.extra)
-            elif kind is Transition:
+            elif type(ev) is Transition:
                 ctl[ev.swarm].observe(ev.s, ev.a, ev.r, ev.s_next, pc=ev.pc, t=ev.t, extra=ev.extra)
-            elif kind is EpisodeEnded:
+            elif type(ev) is EpisodeEnded:
                 self._episode_ended(ev, [c.end_episode() for c in ctl.values()], done, on_episode)
             else:
                 self._membership(ev)
@@ -117,20 +116,19 @@ class Controllers:
     def _membership(self, ev: Event) -> None:
         """A swarm formed, gained or lost bots, or ended: its knowledge moves (App. A)."""
         ctl, carried = self.controllers, self._carried
-        kind = type(ev)
-        if kind is Formed:
+        if type(ev) is Formed:
             ctl[ev.swarm] = self.make_controller(ev.swarm, carried.get(ev.leader))
             for u in ev.members:
                 carried.pop(u, None)
-        elif kind is Joined:
+        elif type(ev) is Joined:
             if ev.leader in ev.newcomers and carried.get(ev.leader) is not None:
                 ctl[ev.swarm].load_knowledge(carried[ev.leader])
             for u in ev.newcomers:
                 carried.pop(u, None)
-        elif kind is Left:
+        elif type(ev) is Left:
             if ev.leavers:
                 self._carry(ctl[ev.swarm].knowledge(), ev.leavers)
-        elif kind is Ended:
+        elif type(ev) is Ended:
             c = ctl.pop(ev.swarm)
             self._ended.append(c.end_episode())
             if ev.absorbed_by is None and ev.members:
