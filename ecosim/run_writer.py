@@ -485,7 +485,8 @@ def _columns_out(columns: dict[str, np.ndarray]) -> dict[str, Any]:
     """An episode's columns for the pipe: each numeric one as (dtype, its memory), which
     pickles in ~2 us where numpy's own reduction of an array takes ~15 us (15 columns,
     100 episodes a run); others (labels) as they are."""
-    return {k: (v.dtype.str, pickle.PickleBuffer(v))
+    # ndarray exports a buffer; numpy's stubs say so only from Python 3.12
+    return {k: (v.dtype.str, pickle.PickleBuffer(v))  # type: ignore[arg-type]
             if v.dtype.kind in "biuf" and v.flags.c_contiguous else v
             for k, v in columns.items()}
 
@@ -697,8 +698,8 @@ def _fsync_all(fds: list[int], pool: ThreadPoolExecutor) -> tuple[int, BaseExcep
     done = [pool.submit(os.fsync, fd) for fd in fds]
     wait_all(done)  # all of them: the caller closes the descriptors next
     for k, future in enumerate(done):
-        if (exc := future.exception()) is not None:
-            return k, exc
+        if (err := future.exception()) is not None:
+            return k, err
     return len(fds), None
 
 

@@ -284,8 +284,9 @@ def _companions(scenario: Scenario, text: str) -> dict[str, Any]:
     try:
         import vision
     except ImportError:  # pragma: no cover - vision is part of the distribution
-        vision = None
-    spawn = getattr(vision, "spawn_tracker", None)
+        spawn = None
+    else:
+        spawn = getattr(vision, "spawn_tracker", None)
     if spawn is None:
         print("warning: the scenario has a vision section but this build has no tracker "
               "(vision.spawn_tracker); running the ecosystem only", file=sys.stderr)

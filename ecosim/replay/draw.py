@@ -58,7 +58,7 @@ class Viewport:
 
 
 def _bgr(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
-    return tuple(int(v) for v in rgb)  # frames are RGB throughout; OpenCV does not care
+    return int(rgb[0]), int(rgb[1]), int(rgb[2])  # frames are RGB throughout; OpenCV does not care
 
 
 def _symbol(img: np.ndarray, c: int, r: int, support: int, colour, filled: bool = True) -> None:
@@ -76,6 +76,12 @@ def _symbol(img: np.ndarray, c: int, r: int, support: int, colour, filled: bool 
          else cv2.polylines(img, [pts], True, colour, 1, _AA))
     else:
         cv2.circle(img, (c, r), rad, colour, th, _AA)
+
+
+def _leader(img: np.ndarray, c: int, r: int) -> None:
+    """The legend's leader: a ground bot with the leader's ring."""
+    _symbol(img, c, r, 0, swarm_colour(0))
+    cv2.circle(img, (c, r), 7, STYLE["leader_ring"], 1, _AA)
 
 
 class Drawer:
@@ -151,8 +157,7 @@ class Drawer:
             ("ground bot (swarm colour)", lambda c, r: _symbol(img, c, r, 0, swarm_colour(0))),
             ("on a tower", lambda c, r: _symbol(img, c, r, 1, swarm_colour(1))),
             ("on a wire", lambda c, r: _symbol(img, c, r, 2, swarm_colour(2))),
-            ("leader", lambda c, r: (_symbol(img, c, r, 0, swarm_colour(0)),
-                                     cv2.circle(img, (c, r), 7, STYLE["leader_ring"], 1, _AA))),
+            ("leader", lambda c, r: _leader(img, c, r)),
             ("lone bot", lambda c, r: _symbol(img, c, r, 0, STYLE["lone"], filled=False)),
             ("shut down (dormant)", lambda c, r: self._dormant(img, c, r)),
             ("adversary", lambda c, r: cv2.circle(img, (c, r), STYLE["adversary_radius"],

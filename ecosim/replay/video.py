@@ -68,7 +68,7 @@ def _check_writable(path: Path) -> None:
 
 def _mp4(drawer: Drawer, times: np.ndarray, tmp: Path, fps: float, on_frame) -> None:
     h, w = drawer.size
-    out = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+    out = cv2.VideoWriter(str(tmp), cv2.VideoWriter.fourcc(*"mp4v"), float(fps), (w, h))
     if not out.isOpened():
         raise ReplayError(f"{tmp.with_name(tmp.name[1:])}: OpenCV could not open an mp4 writer")
     try:

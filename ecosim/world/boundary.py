@@ -109,7 +109,7 @@ class Transitions(NamedTuple):
     size: np.ndarray
     charge: np.ndarray
 
-    def __len__(self) -> int:  # type: ignore[override]
+    def __len__(self) -> int:
         return len(self.swarm)
 
     def rows(self):
@@ -163,7 +163,7 @@ class EpisodeEnded(NamedTuple):
     """A §7 episode ended: every live learner ends its episode (steps in flight came just
     before as Transitions); ``mean_reward`` and ``decisions`` count the steps observed."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field shadows tuple.index, by design
     start: float
     end: float
     mean_reward: float

@@ -150,7 +150,14 @@ class Geometry:
     def __init__(self, world: World) -> None:
         self.width = float(world.width)
         self.height = float(world.height)
-        xs, ys, hs, ls, arcs, starts, counts, lens = [], [], [], [], [], [], [], []
+        xs: list[float] = []
+        ys: list[float] = []
+        hs: list[float] = []
+        arcs: list[float] = []
+        lens: list[float] = []
+        ls: list[int] = []
+        starts: list[int] = []
+        counts: list[int] = []
         for li, line in enumerate(world.lines):
             starts.append(len(xs))
             counts.append(len(line.towers))
@@ -226,6 +233,8 @@ class Geometry:
         if self.cells is not None and within == self.cells.r:
             return self.cells.nearest(np.asarray(x, float), np.asarray(y, float))
         bound = np.inf if within is None else np.nextafter(within, np.inf)  # strict bound
+        if self.tree is None:  # no towers: none near (index n_towers, 0)
+            return np.full(len(x), np.inf), np.zeros(len(x), np.int64)
         d, i = self.tree.query(np.column_stack([x, y]), distance_upper_bound=bound)
         return d, i
 

@@ -133,7 +133,8 @@ class EventLog:
     def __len__(self) -> int:
         return len(self._rows)
 
-    def emit(self, kind: str, t: float, x: Any = None, y: Any = None, **fields: Any) -> None:
+    def emit(self, kind: str, t: float | np.ndarray, x: Any = None, y: Any = None,
+             **fields: Any) -> None:
         """Record an event of ``kind`` at time ``t`` (at ``(x, y)`` if it has a position).
 
         Arrays (``t``, ``x``, ``y`` or any field) make one row per element; scalars are
