@@ -1,5 +1,5 @@
 """The CI gates: ruff (rules in pyproject.toml) on the tree and mypy on the files that
-pyproject.toml's [tool.mypy] lists (learning/, analysis/, vision/, ecosim's public API)."""
+pyproject.toml's [tool.mypy] lists (learning/, analysis/, vision/, ecosim/)."""
 
 from __future__ import annotations
 
@@ -30,6 +30,6 @@ def test_ruff_check_passes():
 def test_mypy_passes():
     """`mypy` (the command of CONTRIBUTING.md and .pre-commit-config.yaml) finds no type
     error in the files that pyproject.toml's [tool.mypy] lists: learning/, analysis/,
-    vision/ and ecosim's public API."""
+    vision/ and ecosim/."""
     done = _gate("mypy")
     assert done.returncode == 0, done.stdout + done.stderr

@@ -239,7 +239,7 @@ class Adversaries:
         chance = self.kill_chance.take(attacker)
         kill = self.rng.random(len(victims)) < chance
         # it may: then the attacks one at a time from the same draws
-        if twice and np.count_nonzero(kill):
+        if state is not None and np.count_nonzero(kill):
             self.rng.bit_generator.state = state
             self._attack_each(ready, grid.hits(x, y, r), visible, t)
             return

@@ -19,7 +19,7 @@ ends every learner's episode and yields the episode's stacked ethogram.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -36,7 +36,8 @@ from learning.ethogram import Ethogram
 
 __all__ = ["Controllers"]
 
-_ACTION_SETS = {s: tuple(a) for s, a in T.ACTION_SETS.items()}
+# Table 3 as the controllers take it (state -> its actions)
+_ACTION_SETS: dict[Hashable, Sequence[Hashable]] = {s: a for s, a in T.ACTION_SETS.items()}
 
 
 class Controllers:

@@ -23,8 +23,7 @@ from typing import Any
 import numpy as np
 
 from ecosim.scenario.schema import ControllerSpec
-from ecosim.world import tables as T
-from ecosim.world.agents import Controllers
+from ecosim.world.agents import _ACTION_SETS, Controllers
 from ecosim.world.boundary import (
     Batch, Ended, EpisodeEnded, Event, Formed, Joined, Left, Transition, Transitions,
 )
@@ -32,8 +31,6 @@ from ecosim.world.clock import EpisodeRecord
 from learning.batched import make_population, population_names
 
 __all__ = ["BatchedControllers", "batchable"]
-
-_ACTION_SETS = {s: tuple(a) for s, a in T.ACTION_SETS.items()}
 
 
 def batchable(cfg: ControllerSpec) -> bool:
@@ -95,21 +92,21 @@ class BatchedControllers(Controllers):
         done: list[EpisodeRecord] = []
         run: list = []  # consecutive Transitions, or consecutive Formed: one call for them
         for ev in events:
-            kind = type(ev)
-            if run and kind is not type(run[0]):  # every earlier event is handled first
+            # type(ev) is X, not a variable holding type(ev): mypy narrows the former
+            if run and type(ev) is not type(run[0]):  # every earlier event is handled first
                 self._run(run)
                 run = []
-            if kind is Transition or kind is Formed:
+            if type(ev) is Transition or type(ev) is Formed:
                 run.append(ev)
-            elif kind is Transitions:
+            elif type(ev) is Transitions:
                 self._observe_arrays(ev)
-            elif kind is Joined:
+            elif type(ev) is Joined:
                 self._joined(ev)
-            elif kind is Left:
+            elif type(ev) is Left:
                 self._left(ev)
-            elif kind is Ended:
+            elif type(ev) is Ended:
                 self._swarm_ended(ev)
-            elif kind is EpisodeEnded:
+            elif type(ev) is EpisodeEnded:
                 eth = self.population.end(list(self.slots.values()))
                 self._episode_ended(ev, [eth], done, on_episode)
         if run:

@@ -91,6 +91,26 @@ _MEMBER_ROLE[_W_SEARCH, [GROUND, TOWER]] = _NONE
 class Perception:
     """What a list of swarms perceives now (arrays over the swarms)."""
 
+    swarms: list[Swarm]
+    mem: np.ndarray  # members, one swarm after another
+    seg: np.ndarray  # the swarm (position in ``swarms``) of each member
+    size: np.ndarray
+    leaders: np.ndarray
+    charge: np.ndarray  # mean member charge
+    cx: np.ndarray  # centroid
+    cy: np.ndarray
+    mounted: np.ndarray
+    low: np.ndarray
+    lightning: np.ndarray
+    winds: np.ndarray
+    adv_d: np.ndarray
+    adv_j: np.ndarray
+    tower_d: np.ndarray
+    tower_j: np.ndarray
+    emf: np.ndarray
+    s: np.ndarray  # Table 4 state
+    pc: np.ndarray  # its packed conditions
+
     __slots__ = (
         "adv_d",
         "adv_j",

@@ -47,7 +47,7 @@ _WEST = np.array([[-_ROW - 1], [-1], [_ROW - 1]])  # the west cells of the rows 
 def filled(n: int, value: float | bool, dtype: type = float) -> np.ndarray:
     """``np.full(n, value, dtype)`` at about half the cost on the per-tick paths (np.full is a
     Python wrapper around the same two steps)."""
-    a = np.empty(n, dtype)
+    a: np.ndarray = np.empty(n, dtype)
     a.fill(value)
     return a
 
@@ -339,7 +339,7 @@ class TreeIndex:
 
     def __init__(self, x: np.ndarray, y: np.ndarray, level: np.ndarray | None) -> None:
         self.n = len(x)
-        self.x, self.y = x, y
+        self.x, self.y, self.level = x, y, level
         pts = (np.column_stack([x, y]) if level is None
                else np.column_stack([x, y, level * _LEVEL_GAP]))
         self.tree = cKDTree(pts, **TREE_OPTS)

@@ -203,7 +203,7 @@ for _s, (_low, _danger, _sun, _mnt, _tower) in STATES.items():
     _d = {None: 0, "lightning": 1, "high winds": 2, "adversary": 3}[_danger]
     for _pl in (0, 1) if _sun is None else ((1,) if _sun == "plenty" else (0,)):
         for _tw in (0, 1) if _tower is None else ((1,) if _tower else (0,)):
-            _LUT[int(_low), int(_mnt), _d, _pl, _tw] = _s
+            _LUT[int(bool(_low)), int(bool(_mnt)), _d, _pl, _tw] = _s  # None only for ALONE
 
 
 # plain ints for the hot path (an IntEnum member in np.where is converted on every call)

@@ -248,13 +248,12 @@ class World:
         Raises:
             IllegalActionError: an action is not in A(s) (Table 7); nothing is applied.
         """
-        batch = self._asked
-        if batch is None:
+        batch, ev = self._asked, self._resume
+        if batch is None or ev is None:
             raise RuntimeError("no decision step in flight: call advance() first")
         acts = np.asarray(actions, np.int64)
         check_actions(batch, acts)
         self._actions = acts
-        ev = self._resume
         ev._ok, ev._value = True, None
         self.env.schedule(ev, URGENT)  # resumes the tick before anything else at this instant
         step = self.env.step
@@ -323,11 +322,13 @@ class World:
 
     def _finish(self, t: float) -> None:
         """The rest of the tick once the actions are in: effects, energy, rewards."""
-        p, acts, dt, b = self._perceived, self._actions, self.dt, self.bots
+        p, batch, acts, dt, b = self._perceived, self._asked, self._actions, self.dt, self.bots
+        if p is None or batch is None:  # set together by _begin
+            raise RuntimeError("no decision step in flight")
         k = len(acts)
-        ids = self._asked.swarms
+        ids = batch.swarms
         self.inflight.open(ids, p.s, acts, p.pc, t, b.uid.take(p.leaders), p.size, p.charge)
-        self.sampler.decided(self._asked.swarms, p.s, acts)
+        self.sampler.decided(ids, p.s, acts)
         effective = self.decisions.apply(p, acts, t)
         self.counters["decisions"] += k
         self.counters["time_in_danger"] += np.count_nonzero(IS_DANGER.take(p.pc)) * dt
