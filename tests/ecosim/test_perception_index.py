@@ -111,3 +111,18 @@ def test_nearest_of_is_the_trees(n: int, bounded: bool) -> None:
     np.testing.assert_array_equal(got_j, j)
     if bounded:
         assert 0 < np.isfinite(d).sum() < len(d)
+
+
+@pytest.mark.parametrize("within", [None, 25.0, 7.3])
+def test_nearest_tower_of_a_world_without_towers_is_none(within: float | None) -> None:
+    """`world.lines: []` is allowed (a control): every point has no tower near, at any
+    range, as a k-d tree over no points would say (it failed on the missing tree)."""
+    from ecosim.scenario.schema import World
+    from ecosim.world.geometry import Geometry
+
+    g = Geometry(World(lines=[]))
+    assert g.n_towers == 0
+    x, y = np.array([0.0, 500.0, 1000.0]), np.array([0.0, 250.0, 1000.0])
+    d, i = g.nearest_tower(x, y, within)
+    assert np.isinf(d).all() and d.shape == (3,)
+    assert (i == g.n_towers).all()
