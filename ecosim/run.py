@@ -246,7 +246,7 @@ class Run:
         self._sim_time = 0.0
         self._traj_chunk = _trajectory_chunk(scenario)
         self._next_traj = self._traj_chunk
-        self._take_trajectory: Callable[[], pa.Table] | None = None
+        self._take_trajectory: Callable[[], pa.Table | dict[str, Any]] | None = None
         self._take_events: Callable[[], pa.Table] | None = None
         self._state_steps: dict[int, int] = {}
         self.run_dir: Path | None = None
@@ -364,7 +364,10 @@ class Run:
         self._metadata = self.file_metadata()
         self._writer = writer.open(self.run_dir, TRAJECTORIES, self._metadata)
         keep_traj = sc.output.trajectory_interval > 0
-        self._take_trajectory = getattr(sim, "take_trajectory", None) if keep_traj else None
+        # the samples as columns where the world gives them so: the writer builds the table
+        take = (getattr(sim, "take_trajectory_columns", None)
+                or getattr(sim, "take_trajectory", None))
+        self._take_trajectory = take if keep_traj else None
         self._take_events = getattr(sim, "take_records", None) if sc.output.events else None
         t0, c0 = time.perf_counter(), time.process_time()
         companions: dict[str, Companion] = {}

@@ -77,6 +77,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ecosim.trajectory_table import trajectory_rows, trajectory_table
 from learning.errors import EcosimError
 from learning.ethogram import Ethogram
 from learning.records import (
@@ -372,15 +373,18 @@ class RunWriter:
         payload = _columns_out(table.columns) if isinstance(table, Ethogram) else table
         self._send(("ethogram", episode, payload, metadata))
 
-    def trajectory(self, table: pa.Table, *, force: bool = False) -> None:
-        """Send a chunk of trajectory rows (appended as a row group).
+    def trajectory(self, table: pa.Table | dict[str, Any], *, force: bool = False) -> None:
+        """Send a chunk of trajectory rows (appended as a row group): a table, or the
+        columns the writer builds it from (:func:`~ecosim.trajectory_table.trajectory_table`).
 
         Empty chunks are skipped unless ``force`` and nothing was sent yet (the last
         chunk of a run, so that a run without samples still gets a file with columns).
         """
-        if table.num_rows or (force and self._sent_traj == 0):
-            self._send(("trajectory", table))
-            self._sent_traj += table.num_rows
+        rows = _rows(table)
+        if rows or (force and self._sent_traj == 0):
+            self._send(("trajectory", table if isinstance(table, pa.Table)
+                        else _columns_out(table)))
+            self._sent_traj += rows
 
     def events(self, table: pa.Table, *, force: bool = False) -> None:
         """Send a chunk of event rows (appended to ``events.parquet`` as a row group).
@@ -481,18 +485,24 @@ class RunWriter:
             raise WriterError(self._error) from None
 
 
-def _columns_out(columns: dict[str, np.ndarray]) -> dict[str, Any]:
-    """An episode's columns for the pipe: each numeric one as (dtype, its memory), which
-    pickles in ~2 us where numpy's own reduction of an array takes ~15 us (15 columns,
-    100 episodes a run); others (labels) as they are."""
+def _columns_out(columns: dict[str, Any]) -> dict[str, Any]:
+    """Columns for the pipe (an episode's, a trajectory chunk's): each numeric array as
+    (dtype, its memory), which pickles in ~2 us where numpy's own reduction of an array
+    takes ~15 us (15 columns, 100 episodes a run); others (labels, lists) as they are."""
     # ndarray exports a buffer; numpy's stubs say so only from Python 3.12
     return {k: (v.dtype.str, pickle.PickleBuffer(v))  # type: ignore[arg-type]
-            if v.dtype.kind in "biuf" and v.flags.c_contiguous else v
+            if isinstance(v, np.ndarray) and v.dtype.kind in "biuf" and v.flags.c_contiguous
+            else v
             for k, v in columns.items()}
 
 
-def _columns_in(columns: dict[str, Any]) -> dict[str, np.ndarray]:
-    """The columns :func:`_columns_out` sent, as numpy arrays over the received memory."""
+def _rows(table: pa.Table | dict[str, Any]) -> int:
+    """Rows of a trajectory chunk: a table's, or those its columns make."""
+    return table.num_rows if isinstance(table, pa.Table) else trajectory_rows(table)
+
+
+def _columns_in(columns: dict[str, Any]) -> dict[str, Any]:
+    """The columns :func:`_columns_out` sent: numeric ones over the received memory."""
     return {k: np.frombuffer(v[1], v[0]) if isinstance(v, tuple) else v
             for k, v in columns.items()}
 
@@ -732,10 +742,12 @@ class _Sink:
         finally:
             self.busy += time.perf_counter() - t0
 
-    def trajectory(self, table: pa.Table) -> None:
+    def trajectory(self, table: pa.Table | dict[str, Any]) -> None:
         t0 = time.perf_counter()
-        self.traj.append(table)
-        self.busy += time.perf_counter() - t0
+        try:
+            self.traj.append(table if isinstance(table, pa.Table) else trajectory_table(table))
+        finally:
+            self.busy += time.perf_counter() - t0
 
     def events(self, table: pa.Table) -> None:
         t0 = time.perf_counter()
@@ -808,11 +820,12 @@ class InlineWriter:
         payload = table.columns if isinstance(table, Ethogram) else table
         self._guard(self.sink.ethogram, episode, payload, metadata)
 
-    def trajectory(self, table: pa.Table, *, force: bool = False) -> None:
+    def trajectory(self, table: pa.Table | dict[str, Any], *, force: bool = False) -> None:
         """Append a chunk of trajectory rows (see :meth:`RunWriter.trajectory`)."""
-        if table.num_rows or (force and self._sent_traj == 0):
+        rows = _rows(table)
+        if rows or (force and self._sent_traj == 0):
             self._guard(self.sink.trajectory, table)
-            self._sent_traj += table.num_rows
+            self._sent_traj += rows
 
     def events(self, table: pa.Table, *, force: bool = False) -> None:
         """Append a chunk of event rows (see :meth:`RunWriter.events`)."""
@@ -928,7 +941,8 @@ def _handle(sink: _Sink, msg: tuple) -> None:
     elif msg[0] == "events":
         sink.events(msg[1])
     else:
-        sink.trajectory(msg[1])
+        payload = msg[1]
+        sink.trajectory(payload if isinstance(payload, pa.Table) else _columns_in(payload))
 
 
 def _report(conn: _Channel, sink: _Sink, exc: BaseException) -> bool:

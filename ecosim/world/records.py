@@ -12,7 +12,9 @@ Two parts, each with its own small interface, so that a hook in the world is one
   last action; for adversaries, their kind.
 
 Both hand out what they hold as a pyarrow table and forget it (``take()``), so the run
-writes them in pieces (memory stays flat) with the same atomic rules as the ethograms.
+writes them in pieces (memory stays flat) with the same atomic rules as the ethograms;
+the sampler also hands out its samples as columns (``take_columns()``) for the run's
+writer process to lay out as the same table (:mod:`ecosim.trajectory_table`).
 The columns are documented in docs/ecosystem.md ("What a run records").
 """
 
@@ -25,6 +27,7 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
+from ecosim.trajectory_table import TRAJECTORY_SCHEMA, trajectory_table
 from ecosim.world.grid import ranges
 from ecosim.world.tables import State
 
@@ -90,22 +93,6 @@ EVENT_KINDS: dict[str, tuple[str, ...]] = {
 _BASE = {"t": pa.float64(), "kind": pa.string(), "x": pa.float32(), "y": pa.float32()}
 EVENT_SCHEMA = pa.schema([*_BASE.items(), *EVENT_COLUMNS.items()])
 
-#: The trajectory's columns: the first seven are those of earlier runs.
-TRAJECTORY_SCHEMA = pa.schema([
-    ("t", pa.float64()),
-    ("kind", pa.string()),  # "bot" or the adversary population's kind
-    ("id", pa.int32()),  # bot uid / adversary index
-    ("x", pa.float32()),
-    ("y", pa.float32()),
-    ("z", pa.float32()),
-    ("support", pa.string()),  # ground / tower / wire (adversaries: ground)
-    ("swarm", pa.int32()),  # null: not in a swarm (and for adversaries)
-    ("leader", pa.bool_()),  # null for adversaries
-    ("charge", pa.float32()),  # null for adversaries
-    ("state", pa.int8()),  # Table 4 state in force (17 lone); null: not decided yet
-    ("action", pa.int8()),  # Table 5 action in force; null: not decided yet
-    ("dormant", pa.bool_()),  # shut down; null for adversaries
-])
 
 
 #: Identifier columns: a negative value (the world's "none", e.g. swarm -1) is written null.
@@ -302,22 +289,20 @@ class TrajectorySampler:
         return self._chunks[0]
 
     def _table(self, chunks: list) -> pa.Table:
-        from ecosim.world.bots import SUPPORT_NAMES
-
         tables = [c for c in chunks if isinstance(c, pa.Table)]
         raw = [c for c in chunks if not isinstance(c, pa.Table)]
         if raw:
-            tables.append(self._build(raw, SUPPORT_NAMES))
+            tables.append(trajectory_table(self._gather(raw)))
         return pa.concat_tables(tables).combine_chunks() if len(tables) > 1 else tables[0]
 
-    def _build(self, raw: list[tuple], support_names: tuple[str, ...]) -> pa.Table:
-        from ecosim.world.bots import RECHARGE, SHUTDOWN  # bots import this module
+    def _gather(self, raw: list[tuple]) -> dict[str, Any]:
+        """The raw samples as the columns :func:`~ecosim.trajectory_table.trajectory_table`
+        lays out: the living bots' (with who leads, and the lone bots' state and action)
+        and the adversaries', each over all the samples."""
+        from ecosim.world.bots import RECHARGE, SHUTDOWN, SUPPORT_NAMES  # bots import us
 
         cat = np.concatenate
         alive = cat([c[1] for c in raw])
-        n_b = np.array([np.count_nonzero(c[1]) for c in raw])
-        n_a = np.array([len(c[14]) for c in raw])
-        t_s = np.array([c[0] for c in raw], float)
 
         def living(k: int) -> np.ndarray:  # column k of the samples' living bots
             return cat([c[k] for c in raw])[alive]
@@ -327,51 +312,22 @@ class TrajectorySampler:
         index = ranges(np.zeros(len(raw), np.int64), sizes)[1][alive]
         sw, act, dormant = living(7), living(12), living(13)
         member = sw >= 0
-        is_leader = member & (living(8) == index)
         lone_action = np.where(dormant | (act == SHUTDOWN), 2, np.where(act == RECHARGE, 1, 3))
-        # the living bots' columns, numbered as col() asks for them (the table's order)
-        bot = {1: living(2), 2: living(3), 3: living(4), 4: living(5), 5: living(6), 6: sw,
-               7: is_leader, 8: living(9), 9: np.where(member, living(10), LONE_STATE),
-               10: np.where(member, living(11), lone_action), 11: dormant}
-        # per sample: its bots, then its adversaries
-        bot_t, adv_t = np.repeat(t_s, n_b), np.repeat(t_s, n_a)
-        nb, na = int(n_b.sum()), int(n_a.sum())
-        order = np.argsort(cat((np.repeat(np.arange(len(raw)), n_b) * 2,
-                                np.repeat(np.arange(len(raw)), n_a) * 2 + 1)), kind="stable")
-
-        def col(k: int, dtype, adv: np.ndarray | None = None) -> np.ndarray:
-            bots = bot[k].astype(dtype, copy=False) if nb else np.zeros(0, dtype)
-            other = np.zeros(na, dtype) if adv is None else adv.astype(dtype, copy=False)
-            return cat((bots, other))[order]
-
-        adv_x = cat([c[15] for c in raw]) if na else np.zeros(0)
-        adv_y = cat([c[16] for c in raw]) if na else np.zeros(0)
-        adv_kind = 1 + (cat([c[14] for c in raw]) if na else np.zeros(0, np.int64))
-        is_adv = cat((np.zeros(nb, bool), np.ones(na, bool)))[order]
-        state = col(9, np.int8)
-        undecided = (state < 0) | is_adv
-        swarm = col(6, np.int32)
-        kind = cat((np.zeros(nb, np.int32), adv_kind.astype(np.int32)))[order]
-        uid_adv = cat([np.arange(len(c[14])) for c in raw]) if na else None
-
-        def masked(v: np.ndarray, mask: np.ndarray) -> pa.Array:
-            return pa.array(v, mask=mask)
-
-        return pa.table({
-            "t": pa.array(cat((bot_t, adv_t))[order]),
-            "kind": pa.array(self.kinds).take(pa.array(kind)),
-            "id": pa.array(col(1, np.int32, uid_adv)),
-            "x": pa.array(col(2, np.float32, adv_x)),
-            "y": pa.array(col(3, np.float32, adv_y)),
-            "z": pa.array(col(4, np.float32)),
-            "support": pa.array(list(support_names)).take(pa.array(col(5, np.int32))),
-            "swarm": masked(swarm, (swarm < 0) | is_adv),
-            "leader": masked(col(7, bool), is_adv),
-            "charge": masked(col(8, np.float32), is_adv),
-            "state": masked(state, undecided),
-            "action": masked(col(10, np.int8), undecided),
-            "dormant": masked(col(11, bool), is_adv),
-        }, schema=TRAJECTORY_SCHEMA)
+        n_a = np.array([len(c[14]) for c in raw])
+        na = int(n_a.sum())
+        return {
+            "t_s": np.array([c[0] for c in raw], float),
+            "n_b": np.array([np.count_nonzero(c[1]) for c in raw]), "n_a": n_a,
+            "id": living(2), "x": living(3), "y": living(4), "z": living(5),
+            "support": living(6), "swarm": sw, "leader": member & (living(8) == index),
+            "charge": living(9), "state": np.where(member, living(10), LONE_STATE),
+            "action": np.where(member, living(11), lone_action), "dormant": dormant,
+            "adv_id": cat([np.arange(len(c[14])) for c in raw]) if na else np.zeros(0, np.int64),
+            "adv_x": cat([c[15] for c in raw]) if na else np.zeros(0),
+            "adv_y": cat([c[16] for c in raw]) if na else np.zeros(0),
+            "adv_kind": 1 + (cat([c[14] for c in raw]) if na else np.zeros(0, np.int64)),
+            "kinds": self.kinds, "support_names": list(SUPPORT_NAMES),
+        }
 
     def snapshot(self, t: float) -> pa.Table:
         """One sample of the world at ``t``, as a table (the samples kept are untouched)."""
@@ -386,3 +342,14 @@ class TrajectorySampler:
         """The samples so far as one table; then forget them."""
         table, self._chunks = self.peek(), []
         return table
+
+    def take_columns(self) -> dict[str, Any] | pa.Table:
+        """The samples so far as the columns :func:`~ecosim.trajectory_table.trajectory_table`
+        builds the same table from (for the writer process to build it); then forget them.
+        A table when :meth:`peek` has built one already."""
+        chunks, self._chunks = self._chunks, []
+        if not chunks:
+            return TRAJECTORY_SCHEMA.empty_table()
+        if any(isinstance(c, pa.Table) for c in chunks):
+            return self._table(chunks)
+        return self._gather(chunks)

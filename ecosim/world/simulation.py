@@ -88,6 +88,11 @@ class Simulation:
         """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
         return self.world.take_trajectory()
 
+    def take_trajectory_columns(self) -> dict[str, Any] | pa.Table:
+        """Like :meth:`take_trajectory`, as the columns the run's writer builds the table
+        from (:func:`ecosim.trajectory_table.trajectory_table`), off the simulation."""
+        return self.world.take_trajectory_columns()
+
     def take_records(self) -> pa.Table:
         """The ``events.parquet`` rows since the last call (then forgotten)."""
         return self.world.take_records()

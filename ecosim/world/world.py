@@ -433,6 +433,11 @@ class World:
         """Like :meth:`trajectory`, then forget the samples (for incremental writing)."""
         return self.sampler.take()
 
+    def take_trajectory_columns(self) -> dict[str, Any] | pa.Table:
+        """Like :meth:`take_trajectory`, as the columns the writer builds the table from
+        (:func:`ecosim.trajectory_table.trajectory_table`)."""
+        return self.sampler.take_columns()
+
     def take_records(self) -> pa.Table:
         """The ``events.parquet`` rows recorded since the last call, then forget them."""
         return self.event_log.take()

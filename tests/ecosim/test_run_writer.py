@@ -20,6 +20,9 @@ from procs import wait_for
 
 from ecosim import run_writer
 from ecosim.run_writer import GROUP_FILES, _Channel, make_writer
+from ecosim.scenario import load, override
+from ecosim.trajectory_table import TRAJECTORY_SCHEMA
+from ecosim.world import Simulation
 from learning.ethogram import Ethogram
 from learning.records import episodes_on_disk, ethogram_path, write_ethogram
 
@@ -60,6 +63,35 @@ def _write(writer, episodes: int, rows: int) -> None:
     for k in range(episodes):
         writer.ethogram(k, _episode(k, rows), META)
     writer.close()
+
+
+@pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
+def test_trajectory_built_by_the_writer_equals_the_simulations_own(kind: str,
+                                                                    tmp_path: Path) -> None:
+    """The samples handed over as columns (the writer lays out the table) make the file
+    that the simulation's own tables make, chunk by chunk: bots and adversaries, nulls,
+    lone states, an empty chunk, and a chunk already built by a look at it (``peek``)."""
+    storm = Path(__file__).resolve().parents[2] / "scenarios" / "storm.yaml"
+    sc = override(load(storm), duration=12.0, seed=5)
+    own, handed = Simulation(sc), Simulation(sc)
+    run, writer = _open(tmp_path / "run", kind)
+    want = []
+    for until, look in ((4.0, False), (None, False), (8.0, True), (12.0, False)):
+        if until is not None:  # else: nothing sampled since the last chunk
+            own.run(until=until)
+            handed.run(until=until)
+        want.append(own.take_trajectory())
+        if look:
+            handed.trajectory()
+        chunk = handed.take_trajectory_columns()
+        assert isinstance(chunk, pa.Table) == (look or until is None)  # built, or empty
+        writer.trajectory(chunk)
+    writer.close()
+    got, expected = pq.read_table(run / "trajectories.parquet"), pa.concat_tables(want)
+    assert got.schema.remove_metadata() == TRAJECTORY_SCHEMA
+    assert got.num_rows == expected.num_rows > 0
+    assert set(got.column("kind").to_pylist()) > {"bot"}  # adversaries too
+    pd.testing.assert_frame_equal(got.to_pandas(), expected.to_pandas(), check_exact=True)
 
 
 @pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
