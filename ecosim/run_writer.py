@@ -65,6 +65,7 @@ import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Iterator
@@ -298,10 +299,60 @@ class _Forked:
                 pass
 
 
+#: Reapers of writers that are exiting (:class:`_Reaper`), joined before a fork.
+_REAPERS: list[_Reaper] = []
+
+
+def _reap(proc: subprocess.Popen | _Forked) -> None:
+    """Wait for the writer to exit (killed after 10 s) and reap it."""
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+class _Reaper:
+    """Reaps the writer on a daemon thread once released.
+
+    A forked writer's exit unmaps every page it shares with the runner (5-12 ms at
+    storm.yaml's size, half the runner's wait at close) and a fresh interpreter's shuts
+    Python down: once the writer has said it is done, its files are final, and the
+    runner goes on while it exits.  The thread starts while the runner waits for "done"
+    (a start cost 0.4-4 ms here), and waits for the exit only when released (the 10 s
+    before a kill count from then, not from the start of the wait).
+    """
+
+    def __init__(self, proc: subprocess.Popen | _Forked) -> None:
+        self._go = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(proc,),
+                                        name="ecosim-writer-reaper", daemon=True)
+        _REAPERS[:] = [r for r in _REAPERS if r._thread.is_alive()]  # the ones done go
+        _REAPERS.append(self)
+        self._thread.start()
+
+    def _run(self, proc: subprocess.Popen | _Forked) -> None:
+        self._go.wait()
+        _reap(proc)
+
+    def release(self, *, wait: bool) -> None:
+        """Reap now: on the thread, or (``wait``) here, before returning."""
+        self._go.set()
+        if wait:
+            self._thread.join()
+
+
+def _join_reapers() -> None:
+    """Wait for the writers still exiting (no thread of ours may be running across a fork)."""
+    while _REAPERS:
+        _REAPERS.pop().release(wait=True)
+
+
 def _fork_process(sock: socket.socket, ours: socket.socket) -> _Forked:
     """The writer process as a fork of this one (no start-up: the modules are loaded)."""
     from ecosim._writer_main import ignore_group_signals
 
+    _join_reapers()
     with _group_signals_blocked():
         pid = os.fork()
         if pid == 0:  # the writer: never returns into the runner's code
@@ -341,6 +392,7 @@ class RunWriter:
         self._sent_traj = 0
         self._sent_events = 0
         self._error: str | None = None
+        self._done = False  # the writer said "done": every file it was sent is committed
         here, there = socket.socketpair()
         _grow_send_buffer(here)
         self._conn = _Channel(here)
@@ -401,9 +453,14 @@ class RunWriter:
         A KeyboardInterrupt while waiting kills the writer (a file cut short is only
         ever a temporary file) and is re-raised.
 
+        Once the writer has said it is done (every file final) its exit is reaped on a
+        thread started now, which overlaps the runner's own last work; after a failure
+        the exit is waited for here.
+
         Raises:
             WriterError: a write failed or the writer died.
         """
+        reaper: _Reaper | None = None
         try:
             try:
                 self._conn.send(("close",))
@@ -411,6 +468,7 @@ class RunWriter:
             except OSError:
                 alive = False
                 self._error = self._error or self._died()
+            reaper = _Reaper(self._proc)  # its start overlaps the writer's last work
             if alive:
                 self._hurry()
                 self._wait_done(timeout)
@@ -418,11 +476,10 @@ class RunWriter:
             self._proc.kill()  # it ignores SIGTERM, like the group's other signals
             raise
         finally:
-            try:
-                self._proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self._proc.kill()
-                self._proc.wait()
+            if reaper is None:
+                _reap(self._proc)
+            else:  # done: its exit need not hold up the run
+                reaper.release(wait=not self._done)
             self._conn.close()
         if self._error is not None:
             raise WriterError(self._error)
@@ -455,6 +512,7 @@ class RunWriter:
                 self._error = self._error or msg[1]
             elif msg[0] == "done":
                 self.busy_time, self.files, self.trajectory_rows, self.cpu_time = msg[1:5]
+                self._done = self._error is None
                 return
 
     def _died(self) -> str:

@@ -7,6 +7,7 @@ episode, the reference the golden test and every reader rely on.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import duckdb
@@ -63,6 +64,25 @@ def _write(writer, episodes: int, rows: int) -> None:
     for k in range(episodes):
         writer.ethogram(k, _episode(k, rows), META)
     writer.close()
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_close_leaves_the_writers_exit_to_a_reaper(fork: bool, tmp_path: Path) -> None:
+    """close() returns once the writer has said it is done, its files final; its exit is
+    reaped on a thread of the runner's, which a later fork waits for: no zombie stays."""
+    run = tmp_path / "run"
+    run.mkdir()
+    writer = run_writer.RunWriter(fork=fork).open(run, "trajectories.parquet", META)
+    writer.ethogram(0, _episode(0, 10), META)
+    writer.close()
+    assert episodes_on_disk(run) == {0}  # final when close returns
+    proc = writer._proc
+    nxt = run_writer.RunWriter(fork=True)  # a fork waits for the reapers first
+    assert not run_writer._REAPERS
+    assert proc.returncode == 0  # reaped, after a clean exit
+    with pytest.raises(ChildProcessError):
+        os.waitpid(proc.pid, os.WNOHANG)  # no zombie of it left
+    nxt.discard()
 
 
 @pytest.mark.parametrize("kind", ["spawn", "fork", "inline"])
@@ -316,5 +336,6 @@ def test_the_writer_process_holds_none_of_the_simulation(tmp_path: Path) -> None
         assert os.getpid() != pid
     finally:
         writer.close()
+    run_writer._join_reapers()  # its exit is reaped beside the runner
     assert writer._proc.returncode == 0 and writer.files == 1
 
