@@ -239,7 +239,9 @@ class TrajectorySampler:
         wins (a swarm decides at most once per call of :meth:`decided`)."""
         if not self._decided:
             return
-        top = max((int(ids.max()) for ids, _, _ in self._decided if len(ids)), default=-1)
+        # the largest id given out bounds the ids decided (no pass over them: a max of
+        # each was half a sample's cost)
+        top = self.registry.ids_issued - 1
         if top >= len(self._state) - 1:
             grow = max(top + 2, 2 * len(self._state)) - len(self._state)
             self._state = np.concatenate([self._state, np.full(grow, -1, np.int8)])

@@ -275,6 +275,11 @@ class SwarmRegistry:
         self.grid_idx = np.zeros(0, np.int64)
         self.grid_group = np.zeros(0, np.int64)
 
+    @property
+    def ids_issued(self) -> int:
+        """Swarm ids given out so far: every swarm's id is below this (ids only grow)."""
+        return self._next_id
+
     # -- elementary changes -------------------------------------------------------------
     def elect(self, sw: Swarm) -> int:
         """Make the longest-surviving member leader; return the new leader."""
