@@ -20,6 +20,7 @@ reads their status.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -256,9 +257,10 @@ def run_sweep(
             failed = _run_on(client, plan.sweep.name, todo, manifest, out,
                              local=scheduler is None, progress=progress)
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            with _closed_comms_quiet():
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     complete = sum(e["status"] == "complete" for e in entries)
     manifest.data["status"] = "complete" if complete == len(entries) else "incomplete"
     manifest.data["ended"] = _now()
@@ -268,6 +270,39 @@ def run_sweep(
 
 
 _Todo = tuple[RunSpec, dict[str, Any], Path]
+
+
+class _ClosedCommFilter(logging.Filter):
+    """Drops the log records of callbacks that failed because a comm was closed."""
+
+    def __init__(self, closed: tuple[type[BaseException], ...]) -> None:
+        super().__init__()
+        self.closed = closed
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (record.exc_info and isinstance(record.exc_info[1], self.closed))
+
+
+@contextlib.contextmanager
+def _closed_comms_quiet():
+    """While the client closes, keep its loop from printing tracebacks of closed comms.
+
+    A run that ends just as the sweep is interrupted (Ctrl-C, SIGTERM) still has its result
+    being fetched by ``as_completed``'s background task; closing the client closes that
+    task's connection, and tornado logs the task's ``CommClosedError`` with a traceback
+    (dask/distributed#7331), about one interruption in ten on a loaded machine.  The client
+    is being closed on purpose, so a closed comm is expected and nothing is lost: the run's
+    own folder is complete, and the next sweep finds it.
+    """
+    from distributed.comm.core import CommClosedError
+
+    log = logging.getLogger("tornado.application")
+    quiet = _ClosedCommFilter((CommClosedError,))
+    log.addFilter(quiet)
+    try:
+        yield
+    finally:
+        log.removeFilter(quiet)
 
 
 def _survey(plan: Plan, out: Path) -> tuple[list[dict[str, Any]], list[_Todo]]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -248,3 +249,29 @@ def test_sigterm_stops_the_sweep_cleanly(tmp_path: Path) -> None:
     sweep = read_sweep_manifest(out)
     assert sweep["status"] == "interrupted"
     assert "queued" not in sweep["counts"] and sweep["counts"].get("pending", 0) >= 1
+
+
+def test_closing_the_client_hides_only_closed_comm_tracebacks(caplog) -> None:
+    """While a sweep closes its client, tornado's log of a closed comm is dropped (the race of
+    dask/distributed#7331, seen by the test above about one time in ten); other errors, and
+    closed comms outside the close, are still logged."""
+    from distributed.comm.core import CommClosedError
+
+    from ecosim.sweep.engine import _closed_comms_quiet
+
+    log = logging.getLogger("tornado.application")
+
+    def fail(exc: BaseException) -> None:
+        try:
+            raise exc
+        except BaseException:
+            log.exception("Exception in callback")
+
+    with caplog.at_level(logging.ERROR, logger="tornado.application"):
+        with _closed_comms_quiet():
+            fail(CommClosedError("in <TCP (closed) ConnectionPool.gather>: Stream is closed"))
+            fail(ValueError("a real bug"))
+        fail(CommClosedError("after the close"))
+    assert [type(r.exc_info[1]).__name__ for r in caplog.records] == ["ValueError",
+                                                                     "CommClosedError"]
+    assert str(caplog.records[1].exc_info[1]) == "after the close"
