@@ -22,6 +22,7 @@ from ecosim.sweep import (
     register_kind,
     run_sweep,
 )
+from ecosim.sweep.task import run_dir_of
 from learning.ethogram import EthogramRecorder
 from learning.records import Manifest, read_manifest, write_ethogram
 
@@ -33,7 +34,24 @@ SCENARIO = ROOT / "scenarios" / "thesis.yaml"
 # -- a test run kind: fails on chosen seeds, or kills its worker on a first attempt ---------
 def flaky_prepare(base, overrides, *, method, params, seed, duration):
     return {"seed": seed, "method": method, "fail": seed in overrides.get("fail_seeds", []),
-            "die_marker": overrides.get("die_marker"), "sleep": overrides.get("sleep", 0.0)}
+            "die_marker": overrides.get("die_marker"), "sleep": overrides.get("sleep", 0.0),
+            "gate": overrides.get("gate")}
+
+
+def _wait_at_gate(gate: dict) -> None:
+    """The first ``gate["pass"]`` runs to start go through; later ones wait until the file
+    ``open`` appears in ``gate["dir"]``.  Runs take their places by creating ``slot-i``
+    files, so a test knows how many runs can complete before it opens the gate."""
+    folder = Path(gate["dir"])
+    i = 0
+    while True:
+        try:
+            os.close(os.open(folder / f"slot-{i}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            break
+        except FileExistsError:
+            i += 1
+    while i >= gate["pass"] and not (folder / "open").exists():
+        time.sleep(0.05)
 
 
 def flaky_run(config, task_dir):
@@ -43,6 +61,8 @@ def flaky_run(config, task_dir):
     if marker and not Path(marker).exists():
         Path(marker).write_text(str(os.getpid()))
         os._exit(3)  # the worker process dies mid-task
+    if config.get("gate"):
+        _wait_at_gate(config["gate"])
     time.sleep(config["sleep"])
     run_dir = Path(task_dir) / "run"
     m = Manifest(run_dir, method=config["method"], params={}, seed=config["seed"])
@@ -149,10 +169,14 @@ def _cli_driver() -> tuple[list[str], dict[str, str]]:
     return driver, {**os.environ, "PYTHONPATH": path}
 
 
-def _start_flaky_sweep(tmp_path: Path, name: str, **popen) -> tuple[Path, Path, subprocess.Popen]:
-    """`ecosim sweep` of six half-second flaky runs on one worker: (sweep file, out, process)."""
+def _start_flaky_sweep(tmp_path: Path, name: str, gate: str = "",
+                       **popen) -> tuple[Path, Path, subprocess.Popen]:
+    """`ecosim sweep` of six half-second flaky runs on one worker: (sweep file, out, process).
+
+    ``gate`` (YAML for the flaky kind's ``gate`` override) holds runs back at a gate."""
     sw = tmp_path / "sw.yaml"
-    sw.write_text(f"name: {name}\nkind: flaky\noverrides: {{sleep: 0.5}}\nseeds: 6\n"
+    held = f", gate: {gate}" if gate else ""
+    sw.write_text(f"name: {name}\nkind: flaky\noverrides: {{sleep: 0.5{held}}}\nseeds: 6\n"
                   "methods: {random: {}}\n")
     out = tmp_path / "out"
     driver, env = _cli_driver()
@@ -162,29 +186,48 @@ def _start_flaky_sweep(tmp_path: Path, name: str, **popen) -> tuple[Path, Path, 
     return sw, out, proc
 
 
-def _completed(out: Path, n: int):
-    """A condition for ``wait_for``: the sweep manifest in ``out`` counts n complete runs."""
-    def done() -> bool:
+def _complete_on_disk(out: Path) -> dict[str, str]:
+    """The runs in ``out`` whose own manifests say complete: run id -> their start time.
+
+    The runs' manifests, not ``sweep.json``: that one is rewritten at most every half
+    second, so it may lag the runs (and a sweep killed with SIGKILL never catches up);
+    a resumed sweep, too, reads the runs' own folders.
+    """
+    found = {}
+    for task_dir in sorted((out / "runs").glob("*")):
+        run_dir = run_dir_of(task_dir)
         try:
-            return read_sweep_manifest(out)["counts"].get("complete", 0) >= n
-        except (OSError, json.JSONDecodeError, KeyError):
-            return False
-    return done
+            manifest = read_manifest(run_dir) if run_dir else {}
+        except (OSError, json.JSONDecodeError):
+            continue
+        if manifest.get("status") == "complete":
+            found[task_dir.name] = manifest["started"]
+    return found
+
+
+def _completed(out: Path, n: int):
+    """A condition for ``wait_for``: n runs in ``out`` are complete."""
+    return lambda: len(_complete_on_disk(out)) >= n
 
 
 def test_killed_sweep_resumes(tmp_path: Path) -> None:
     """`ecosim sweep` killed with SIGKILL mid-way; running it again does only what is left."""
-    sw, out, proc = _start_flaky_sweep(tmp_path, "k", start_new_session=True)
-    try:
+    gate = tmp_path / "gate"
+    gate.mkdir()
+    sw, out, proc = _start_flaky_sweep(tmp_path, "k", f"{{dir: '{gate}', pass: 2}}",
+                                       start_new_session=True)
+    try:  # two runs complete, the third waits at the gate, three are queued
         wait_for(_completed(out, 2), 60, "two complete runs", every=0.1)
+        wait_for(lambda: (gate / "slot-2").exists(), 60, "the third run to start", every=0.1)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-    first = read_sweep_manifest(out)
-    done = {e["run_id"] for e in first["runs"] if e["status"] == "complete"}
-    assert 2 <= len(done) < 6
-    started = {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
-               for e in first["runs"] if e["run_id"] in done}
+    started = _complete_on_disk(out)
+    done = set(started)
+    assert len(done) == 2
+    counted = read_sweep_manifest(out)["counts"].get("complete", 0)
+    assert counted <= 2  # it may lag the runs, never run ahead of them
+    (gate / "open").touch()
     driver, env = _cli_driver()
     again = subprocess.run([*driver, "sweep", str(sw), "--out", str(out), "--workers", "2"],
                            env=env, capture_output=True, text=True, check=False, timeout=120)
@@ -195,6 +238,7 @@ def test_killed_sweep_resumes(tmp_path: Path) -> None:
     assert all(e["status"] == "complete" for e in final["runs"])
     assert {e["run_id"]: read_manifest(out / e["run_dir"])["started"]
             for e in final["runs"] if e["run_id"] in done} == started
+    assert set(_complete_on_disk(out)) == {e["run_id"] for e in final["runs"]}
 
 
 def test_external_scheduler_and_two_worker_processes(tmp_path: Path) -> None:
