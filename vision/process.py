@@ -5,10 +5,10 @@ of lateness to every frame.  :func:`spawn_tracker` starts a fresh interpreter
 (multiprocessing ``spawn``) that runs :class:`vision.tracker.Tracker` in real time and
 returns a :class:`TrackerProcess` handle; progress counters come back on a queue.
 
-The tracker stops with its parent: SIGTERM and SIGINT set its stop event (servo to
-neutral, manifest ``interrupted``), and on Linux the child asks the kernel for a SIGTERM
-when its parent dies (``prctl(PR_SET_PDEATHSIG)``), so a front end or an ``ecosim run``
-killed with SIGKILL never leaves a tracker moving the servo; elsewhere a thread polls
+The tracker stops with its parent: SIGTERM, SIGINT and the parent's stop event stop it
+(servo to neutral, manifest ``interrupted``), and on Linux the child asks the kernel for a
+SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``), so a front end or an ``ecosim
+run`` killed with SIGKILL never leaves a tracker moving the servo; elsewhere a thread polls
 ``os.getppid()``.
 """
 
@@ -46,10 +46,43 @@ class _QueueProgress:
             pass
 
 
+class _Stop:
+    """The child's stop: the parent's event, or a signal or the parent's death seen here.
+
+    A signal handler must not take the event's lock: the loop asks ``is_set()`` 30 times
+    a second, holding that lock for a moment, and a SIGTERM landing then ran a handler
+    that waited on the lock its own thread held, forever (the tracker of a SIGKILLed
+    front end then never stopped, and every later SIGTERM was swallowed the same way).
+    What happens here only sets a flag.
+    """
+
+    def __init__(self, event: Any) -> None:
+        self.event = event
+        self.here = False
+
+    def set(self) -> None:
+        self.here = True  # no lock: safe in a signal handler
+
+    def is_set(self) -> bool:
+        return self.here or self.event.is_set()
+
+
+def _stop_on_signals(event: Any) -> _Stop:
+    """SIGTERM and SIGINT end the run cleanly (neutral servo, manifest "interrupted")."""
+    stop = _Stop(event)
+
+    def _handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, _handler)
+    signal.signal(signal.SIGINT, _handler)
+    return stop
+
+
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent: int, stop: Any) -> None:
+def _die_with_parent(parent: int, stop: _Stop) -> None:
     """Set ``stop`` when process ``parent`` dies (parent-death signal, else polling)."""
     armed = False
     if sys.platform.startswith("linux"):
@@ -86,14 +119,9 @@ def _child(
     record: str | None = None,
     parent: int | None = None,
 ) -> None:
-    # SIGTERM and SIGINT end the run cleanly (neutral servo, manifest "interrupted").
-    def _stop(signum: int, frame: Any) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
+    stopping = _stop_on_signals(stop)
     if parent is not None:
-        _die_with_parent(parent, stop)
+        _die_with_parent(parent, stopping)
     from vision.tracker import run_tracker
 
     summary = run_tracker(
@@ -105,7 +133,7 @@ def _child(
         scenario=scenario,
         scenario_text=scenario_text,
         progress=_QueueProgress(progress) if progress is not None else None,
-        stop=stop,
+        stop=stopping,
         record=record,
     )
     if progress is not None:

@@ -63,3 +63,30 @@ def test_a_directory_of_another_run_gets_a_tracker_subfolder(tmp_path: Path) -> 
     assert h.wait(timeout=60) == "complete"
     assert read_manifest(tmp_path)["status"] == "running"  # the other run's, untouched
     assert read_manifest(tmp_path / "tracker")["testbed"] == "vision"
+
+
+_SIGNAL_WHILE_LOCKED = """
+import multiprocessing as mp, os, signal, time
+from vision.process import _stop_on_signals
+event = mp.get_context("spawn").Event()
+stop = _stop_on_signals(event)
+with event._cond:  # the lock that event.is_set() holds for a moment, 30 times a second
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(0.05)  # the handler runs here, in this thread, with the lock held
+print(stop.is_set(), event.is_set())
+"""
+
+
+def test_a_signal_while_the_loop_asks_the_stop_event_stops_the_tracker() -> None:
+    """SIGTERM landing while the loop holds the stop event's lock (inside ``is_set``) stops
+    the tracker; a handler that took the lock again waited for itself forever."""
+    import subprocess
+    import sys
+
+    try:
+        done = subprocess.run([sys.executable, "-c", _SIGNAL_WHILE_LOCKED], capture_output=True,
+                              text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the signal handler deadlocked on the stop event's lock")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "False"]  # stopped here; the parent's event untouched
