@@ -272,17 +272,6 @@ def run_sweep(
 _Todo = tuple[RunSpec, dict[str, Any], Path]
 
 
-class _ClosedCommFilter(logging.Filter):
-    """Drops the log records of callbacks that failed because a comm was closed."""
-
-    def __init__(self, closed: tuple[type[BaseException], ...]) -> None:
-        super().__init__()
-        self.closed = closed
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return not (record.exc_info and isinstance(record.exc_info[1], self.closed))
-
-
 @contextlib.contextmanager
 def _closed_comms_quiet():
     """While the client closes, keep its loop from printing tracebacks of closed comms.
@@ -296,8 +285,10 @@ def _closed_comms_quiet():
     """
     from distributed.comm.core import CommClosedError
 
+    def quiet(record: logging.LogRecord) -> bool:  # False: drop the record
+        return not (record.exc_info and isinstance(record.exc_info[1], CommClosedError))
+
     log = logging.getLogger("tornado.application")
-    quiet = _ClosedCommFilter((CommClosedError,))
     log.addFilter(quiet)
     try:
         yield
